@@ -1,0 +1,3 @@
+add_library(deltamap_core_common INTERFACE)
+target_include_directories(deltamap_core_common INTERFACE ${PROJECT_SOURCE_DIR})
+set_property(GLOBAL APPEND PROPERTY DELTAMAP_ALL_LIBRARIES deltamap_core_common)

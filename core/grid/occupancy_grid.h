@@ -1,0 +1,78 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/types/grid_geometry.h"
+#include "core/types/status.h"
+
+namespace deltamap::core {
+
+// Tri-state view of a cell, used for merging, scoring and display.
+enum class CellState : std::uint8_t { kFree = 0, kOccupied = 1, kUnknown = 2 };
+
+// A map as map_server and nav_msgs/OccupancyGrid see it: per cell -1 (unknown) or an
+// occupancy percentage 0..100. This is what map files load into and save from.
+struct ProbabilityGrid {
+  GridGeometry geometry;
+  std::vector<std::int8_t> cells;  // row-major, row 0 at the origin; size = cellCount()
+};
+
+// A tri-state grid (one CellState per cell, stored as uint8_t for OpenCV interop).
+struct TriStateGrid {
+  GridGeometry geometry;
+  std::vector<std::uint8_t> cells;  // values of CellState
+};
+
+// Parameters of the integer log-odds model. Units: 1 log-odds unit = 0.01 nats.
+struct OccupancyGridOptions {
+  std::int16_t hit_delta = 85;     // added on a hit  (p_hit 0.70 → 0.85 nats)
+  std::int16_t miss_delta = -40;   // added on a miss (p_miss 0.40 → -0.40 nats)
+  std::int16_t clamp_min = -500;   // cells never go below / above these
+  std::int16_t clamp_max = 500;
+  std::int16_t occupied_threshold = 100;  // value >= this: occupied (p >= 0.73)
+  std::int16_t free_threshold = -100;     // value <= this: free     (p <= 0.27)
+
+  // Checks ordering: clamp_min < free_threshold < 0 < occupied_threshold < clamp_max,
+  // hit_delta > 0, miss_delta < 0.
+  Status validate() const;
+};
+
+// Occupancy grid with clamped integer log-odds cells (0 = unknown, never observed).
+// Storage is reserved once at construction; updates never allocate.
+class OccupancyGrid {
+ public:
+  OccupancyGrid(const GridGeometry& geometry, const OccupancyGridOptions& options);
+
+  const GridGeometry& geometry() const { return geometry_; }
+  const OccupancyGridOptions& options() const { return options_; }
+
+  std::int16_t logOdds(std::int64_t index) const { return cells_[index]; }
+  void setLogOdds(std::int64_t index, std::int16_t value);
+  // Hit / miss update of one cell (clamped).
+  void applyHit(std::int64_t index);
+  void applyMiss(std::int64_t index);
+
+  CellState state(std::int64_t index) const;
+  // Probability of occupancy of a cell.
+  double probability(std::int64_t index) const;
+
+  // Whole-grid conversions. fromProbability maps -1 to unknown (0), p% to the log-odds of p
+  // clamped, so thresholds decide the tri-state view.
+  void toTriState(TriStateGrid* out) const;
+  void toProbability(ProbabilityGrid* out) const;
+  // Refuses a grid whose geometry differs from this grid's.
+  Status fromProbability(const ProbabilityGrid& in);
+  // Sets every cell from a tri-state value (free → clamp_min, occupied → clamp_max).
+  Status fromTriState(const TriStateGrid& in);
+
+  const std::vector<std::int16_t>& data() const { return cells_; }
+  std::vector<std::int16_t>& mutableData() { return cells_; }
+
+ private:
+  GridGeometry geometry_;
+  OccupancyGridOptions options_;
+  std::vector<std::int16_t> cells_;
+};
+
+}  // namespace deltamap::core

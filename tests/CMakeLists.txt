@@ -1,0 +1,2 @@
+# tests/: mirrors the tree, one <module>_test.cpp per module.
+deltamap_add_parts(core hal lcmtypes simulator daemon tools hil team)
