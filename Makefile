@@ -1,0 +1,75 @@
+# deltamap — the two commands a newcomer needs are `make demo` and `make test`.
+# Each installs missing Debian packages (idempotent), configures and builds first.
+
+BUILD       ?= build
+BUILD_ASAN  ?= build-asan
+BUILD_TSAN  ?= build-tsan
+BUILD_FUZZ  ?= build-fuzz
+JOBS        ?= $(shell nproc)
+CMAKE_FLAGS ?=
+DEMO_OUT    ?= demo-out
+# The sanitizer passes of `make test` (set SANITIZERS= to skip them locally).
+SANITIZERS  ?= asan tsan
+
+.PHONY: all deps configure build test test-release test-asan test-tsan demo bench fuzz format \
+        format-check clean help
+
+all: build
+
+help:
+	@echo "make demo    - simulated warehouse team: maps, metrics and plots in $(DEMO_OUT)/"
+	@echo "make test    - build and run the whole test suite (Release, then ASan+UBSan and TSan)"
+	@echo "make bench   - run the benchmarks and print their figures"
+	@echo "make deps    - install the Debian packages (idempotent)"
+	@echo "make fuzz    - run the libFuzzer targets for FUZZ_SECONDS each (clang)"
+	@echo "make format  - clang-format the tree"
+
+deps:
+	@scripts/install-deps.sh
+
+configure: deps
+	@cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS) >/dev/null
+
+build: configure
+	@cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	@scripts/run-tests.sh $(BUILD) release
+	@for s in $(SANITIZERS); do $(MAKE) --no-print-directory test-$$s || exit 1; done
+	@echo "make test: all passes green"
+
+test-release: build
+	@scripts/run-tests.sh $(BUILD) release
+
+# ASan+UBSan over the whole suite except the long end-to-end scenarios.
+test-asan: deps
+	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
+	@cmake --build $(BUILD_ASAN) -j $(JOBS)
+	@scripts/run-tests.sh $(BUILD_ASAN) asan
+
+# TSan over the threaded parts (queues, drivers, emulators, transport).
+test-tsan: deps
+	@cmake -S . -B $(BUILD_TSAN) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DDELTAMAP_SANITIZER=thread -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
+	@cmake --build $(BUILD_TSAN) -j $(JOBS)
+	@scripts/run-tests.sh $(BUILD_TSAN) tsan
+
+demo: build
+	@scripts/demo.sh $(BUILD) $(DEMO_OUT)
+
+bench: build
+	@scripts/run-bench.sh $(BUILD)
+
+FUZZ_SECONDS ?= 60
+fuzz: deps
+	@scripts/run-fuzzers.sh $(BUILD_FUZZ) $(FUZZ_SECONDS)
+
+format:
+	@git ls-files '*.h' '*.cpp' | xargs clang-format -i
+
+format-check:
+	@git ls-files '*.h' '*.cpp' | xargs clang-format --dry-run --Werror
+
+clean:
+	rm -rf $(BUILD) $(BUILD_ASAN) $(BUILD_TSAN) $(BUILD_FUZZ)
