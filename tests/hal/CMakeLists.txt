@@ -1,0 +1,1 @@
+deltamap_add_parts(serial lms200 p2os files sim lcm)
