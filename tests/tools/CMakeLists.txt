@@ -1,0 +1,1 @@
+deltamap_add_parts(deltamap_map deltamap_laser deltamap_base deltamap_replay)
