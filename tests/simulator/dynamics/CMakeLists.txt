@@ -1,0 +1,1 @@
+deltamap_test(dynamics_test SOURCES dynamics_test.cpp DEPS deltamap_simulator_dynamics)
