@@ -1,0 +1,4 @@
+deltamap_test(lms200_codec_test
+  SOURCES lms200_codec_test.cpp stream_parser_test.cpp
+  DEPS deltamap_hal_lms200
+  LABELS hal)
