@@ -1,0 +1,3 @@
+deltamap_library(deltamap_simulator_sim_hal
+  SOURCES sim_devices.cpp sim_network.cpp
+  PUBLIC_DEPS deltamap_hal_interfaces deltamap_core_types deltamap_core_common)

@@ -1,0 +1,1 @@
+deltamap_test(sim_hal_test SOURCES sim_hal_test.cpp DEPS deltamap_simulator_sim_hal)
