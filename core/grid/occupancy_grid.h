@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/types/grid_geometry.h"
@@ -26,9 +27,9 @@ struct TriStateGrid {
 
 // Parameters of the integer log-odds model. Units: 1 log-odds unit = 0.01 nats.
 struct OccupancyGridOptions {
-  std::int16_t hit_delta = 85;     // added on a hit  (p_hit 0.70 → 0.85 nats)
-  std::int16_t miss_delta = -40;   // added on a miss (p_miss 0.40 → -0.40 nats)
-  std::int16_t clamp_min = -500;   // cells never go below / above these
+  std::int16_t hit_delta = 85;    // added on a hit  (p_hit 0.70 → 0.85 nats)
+  std::int16_t miss_delta = -40;  // added on a miss (p_miss 0.40 → -0.40 nats)
+  std::int16_t clamp_min = -500;  // cells never go below / above these
   std::int16_t clamp_max = 500;
   std::int16_t occupied_threshold = 100;  // value >= this: occupied (p >= 0.73)
   std::int16_t free_threshold = -100;     // value <= this: free     (p <= 0.27)
@@ -54,6 +55,8 @@ class OccupancyGrid {
   void applyMiss(std::int64_t index);
 
   CellState state(std::int64_t index) const;
+  // Tri-state of a log-odds value under this grid's thresholds.
+  CellState stateOf(std::int16_t log_odds) const;
   // Probability of occupancy of a cell.
   double probability(std::int64_t index) const;
 
@@ -69,10 +72,18 @@ class OccupancyGrid {
   const std::vector<std::int16_t>& data() const { return cells_; }
   std::vector<std::int16_t>& mutableData() { return cells_; }
 
+  // Log-odds that fromProbability gives a map_server percentage (0..100), rounded away from 0.
+  std::int16_t logOddsFromPercent(int percent) const;
+
  private:
   GridGeometry geometry_;
   OccupancyGridOptions options_;
   std::vector<std::int16_t> cells_;
+  int pct_occupied_min_ = 101;  // smallest percentage that reads back as occupied
+  int pct_free_max_ = -1;       // largest percentage that reads back as free
 };
+
+// One-line description of a geometry ("700x700 cells at 0.05 m, origin (x, y, yaw)"), for errors.
+std::string describeGeometry(const GridGeometry& geometry);
 
 }  // namespace deltamap::core

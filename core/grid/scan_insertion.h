@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -21,26 +22,52 @@ struct ScanInsertionOptions {
 // Inserts scans into a map and its time-map in one pass per ray: cells crossed are misses,
 // the end cell a hit, every crossed cell (hit cell included) has its time-map set to 1
 // (paper §3, eq. 3). A cell crossed by several rays of one scan gets one miss only, and a hit
-// wins over misses of the same scan (Cartographer's "update once per scan").
+// wins over misses of the same scan (Cartographer's "update once per scan"); a cell hit by
+// several beams of one scan gets one hit. Rays are traced with the traversal of traverseRay
+// (same cells, same corner rule), clipped to the grid.
 // Reserves all its buffers at construction; insert() never allocates.
 class ScanInserter {
  public:
   ScanInserter(const GridGeometry& geometry, const ScanInsertionOptions& options);
 
-  // T_world_laser: laser pose in the grid's world frame. time_map may be null. Tracks the
-  // bounding window of touched cells (dirtyWindow) until clearDirty().
-  void insert(const Pose2& T_world_laser, const Scan& scan, OccupancyGrid* grid,
-              TimeMap* time_map);
+  // T_world_laser: laser pose in the grid's world frame. time_map may be null; grid may be
+  // null too (time-map only). Both must have this inserter's geometry. Tracks the bounding
+  // window of touched cells (dirtyWindow) until clearDirty(). A non-finite pose is refused
+  // (nothing touched, counted in rejectedScans()).
+  void insert(const Pose2& T_world_laser, const Scan& scan, OccupancyGrid* grid, TimeMap* time_map);
 
   const CellWindow& dirtyWindow() const { return dirty_; }
   void clearDirty();
 
+  const GridGeometry& geometry() const { return geometry_; }
+  // Scans refused because of a non-finite pose.
+  std::uint64_t rejectedScans() const { return rejected_scans_; }
+  // Beams skipped (invalid, dazzled, too short, NaN, or no return with max_free_range_m = 0).
+  std::uint64_t skippedBeams() const { return skipped_beams_; }
+
  private:
+  // Marks the cells of one grid-coordinate segment (clipped) as crossed; returns false when
+  // the segment misses the grid. hit_cell receives the end cell when it lies in the grid.
+  bool traceSegment(double x0, double y0, double x1, double y1, CellWindow* scan_window);
+  void applyMarks(const CellWindow& window, OccupancyGrid* grid, TimeMap* time_map);
+
   GridGeometry geometry_;
   ScanInsertionOptions options_;
-  std::vector<std::uint32_t> scan_marker_;  // per cell: id of the last scan that missed it
-  std::uint32_t scan_id_ = 0;
+  // Per cell of a grid padded by one cell on every side (stride width + 2): 0 = untouched in
+  // this scan, 1 = crossed (miss), 2 = hit. Cleared while applying, so no per-scan reset.
+  std::vector<std::uint8_t> marks_;
+  int stride_ = 0;
+  std::array<std::int64_t, kMaxBeams> hit_cells_{};  // grid linear indices of this scan's hits
+  int hit_count_ = 0;
+  // Beam directions in the laser frame, cached for the last scan layout seen.
+  std::array<double, kMaxBeams> beam_cos_{};
+  std::array<double, kMaxBeams> beam_sin_{};
+  double cached_angle_min_rad_ = 0.0;
+  double cached_increment_rad_ = 0.0;
+  int cached_beam_count_ = -1;
   CellWindow dirty_;
+  std::uint64_t rejected_scans_ = 0;
+  std::uint64_t skipped_beams_ = 0;
 };
 
 }  // namespace deltamap::core

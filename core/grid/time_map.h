@@ -12,7 +12,13 @@ struct TimeMapOptions {
   double forgetting_time_s = 600.0;  // C_t of eq. 3
   double initial_value = 1.0;        // value of every cell at start (M0 is fresh), in [0, 1]
   // Δt is clamped to max_step_fraction * C_t so (1 - Δt/C_t) stays positive (eq. 3 needs Δt < C_t).
+  // Clamping changes eq. 3 only for steps longer than that (a stalled loop): a cell then decays
+  // by at most (1 - max_step_fraction) per step instead of reaching 0 or going negative.
   double max_step_fraction = 0.5;
+  // Stamps are renormalised (G is subtracted from every stamp, G reset to 0, O(cells)) when
+  // G < -renormalize_below. With G bounded by this, exp(G - stamp) keeps an absolute error
+  // below 1e-12 (|G| * 2^-52). Default 256: at 10 Hz and C_t = 600 s that is once per ~43 h.
+  double renormalize_below = 256.0;
   Status validate() const;
 };
 
@@ -40,11 +46,21 @@ class TimeMap {
   // Dense export of a window, quantised to 0..255 (0 = value 0, 255 = value 1, rounding to
   // nearest), row-major within the window. out must hold window.width()*window.height() bytes.
   void exportQuantized(const CellWindow& window, std::uint8_t* out) const;
-  // Inverse of exportQuantized (sets values).
+  // Inverse of exportQuantized (sets values). Both require the window to lie inside the grid
+  // (windowInside); decoders check that before calling.
   void importQuantized(const CellWindow& window, const std::uint8_t* in);
+  // True when the window is well-formed and lies inside the grid.
+  bool windowInside(const CellWindow& window) const;
 
   double accumulator() const { return accumulator_; }
   std::uint64_t rejectedSteps() const { return rejected_steps_; }
+  // Steps whose Δt exceeded max_step_fraction * C_t and were clamped.
+  std::uint64_t clampedSteps() const { return clamped_steps_; }
+  // How many times the stamps were renormalised.
+  std::uint64_t renormalizations() const { return renormalizations_; }
+  // Raw stamps (G at the last touch), for code that updates many cells at once.
+  double* mutableStamps() { return stamps_.data(); }
+  const double* stamps() const { return stamps_.data(); }
 
  private:
   void renormalize();
@@ -54,6 +70,8 @@ class TimeMap {
   double accumulator_ = 0.0;  // G, monotonically non-increasing
   std::vector<double> stamps_;
   std::uint64_t rejected_steps_ = 0;
+  std::uint64_t clamped_steps_ = 0;
+  std::uint64_t renormalizations_ = 0;
 };
 
 }  // namespace deltamap::core
