@@ -35,7 +35,7 @@ add_custom_command(
 add_custom_target(deltamap_lcmtypes_cpp DEPENDS ${_lcm_cpp})
 
 add_library(deltamap_lcmtypes INTERFACE)
-target_include_directories(deltamap_lcmtypes INTERFACE ${DELTAMAP_LCM_CPP_DIR})
+target_include_directories(deltamap_lcmtypes SYSTEM INTERFACE ${DELTAMAP_LCM_CPP_DIR})
 target_link_libraries(deltamap_lcmtypes INTERFACE PkgConfig::LCM)
 add_dependencies(deltamap_lcmtypes deltamap_lcmtypes_cpp)
 
