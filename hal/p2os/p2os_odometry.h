@@ -56,6 +56,11 @@ class OdometryIntegrator {
   // The next SIP starts a new robot frame, continuing from the current pose (after a
   // reconnect, when the robot may have reset its odometry).
   void reanchor() { anchored_ = false; }
+  // Changes the conversion factors (after SYNC2 named the robot); implies reanchor().
+  void setOptions(const ConversionOptions& options) {
+    options_ = options;
+    anchored_ = false;
+  }
   const core::Pose2& pose() const { return pose_; }
   std::uint64_t discontinuities() const { return discontinuities_; }
 
