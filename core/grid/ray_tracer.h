@@ -14,8 +14,10 @@ namespace deltamap::core {
 // (4-connected), none repeats. A point belongs to the cell floor(grid coordinates), so a
 // segment running exactly along a cell edge visits the cells on the +x / +y side of it.
 // Corner rule: where the segment passes exactly through a cell corner, the traversal steps in
-// x first, then in y: of the two cells that only touch the segment at that corner, the one
-// reached by the x step is visited, the other is not.
+// x first, then in y: between the cell before the corner, (cx, cy), and the cell after it,
+// (cx', cy'), it visits (cx', cy) and never (cx, cy'), even when the latter holds the corner
+// point itself under the floor convention. Away from corners the cells visited are exactly
+// those whose interior the segment meets, plus the cells of its two end points.
 // Cells outside the grid are visited too (the caller checks bounds; the segment is still
 // clipped to 2^24 cells around the grid) unless clip is true, in which case the segment is
 // clipped to the grid first and only grid cells are visited (a segment lying on the top or

@@ -1,0 +1,290 @@
+#include "core/grid/scan_insertion.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <random>
+#include <set>
+#include <vector>
+
+#include "core/grid/ray_tracer.h"
+
+// Allocation counter for the whole test binary: every global operator new bumps it.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n == 0 ? 1 : n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return std::malloc(n == 0 ? 1 : n);
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace deltamap::core {
+namespace {
+
+GridGeometry geometry(double yaw = 0.0, int w = 120, int h = 100) {
+  auto g = GridGeometry::create({-1.0, -2.0, yaw}, 0.05, w, h);
+  EXPECT_TRUE(g.isOk());
+  return *g;
+}
+
+Scan makeScan(int beams, double angle_min, double inc, double range_max) {
+  Scan s;
+  s.beam_count = beams;
+  s.angle_min_rad = angle_min;
+  s.angle_increment_rad = inc;
+  s.range_min_m = 0.02;
+  s.range_max_m = range_max;
+  return s;
+}
+
+// The obvious implementation: trace every usable beam with traverseRay, collect the set of
+// crossed cells and the set of hit cells, then apply one update per cell.
+void naiveInsert(const Pose2& pose, const Scan& scan, double max_free_range_m, OccupancyGrid* grid,
+                 TimeMap* tm, std::set<std::int64_t>* touched) {
+  const GridGeometry& g = grid != nullptr ? grid->geometry() : tm->geometry();
+  std::set<std::int64_t> crossed, hits;
+  for (int i = 0; i < scan.beam_count; ++i) {
+    if (scan.flags[i] & (kBeamInvalid | kBeamDazzle)) continue;
+    double r;
+    bool hit = false;
+    if (scan.hasReturn(i)) {
+      r = scan.ranges_m[i];
+      hit = true;
+    } else if ((scan.flags[i] & kBeamOverflow) || scan.ranges_m[i] >= scan.range_max_m) {
+      if (max_free_range_m <= 0.0) continue;
+      r = max_free_range_m;
+    } else {
+      continue;
+    }
+    double ex, ey;
+    const double a = scan.angle(i);
+    pose.transformPoint(r * std::cos(a), r * std::sin(a), &ex, &ey);
+    traverseRay(g, pose.x_m, pose.y_m, ex, ey, [&](int cx, int cy) {
+      crossed.insert(g.linear({cx, cy}));
+    });
+    const CellIndex c = g.worldToCell(ex, ey);
+    if (hit && g.contains(c)) hits.insert(g.linear(c));
+  }
+  for (std::int64_t i : crossed) {
+    if (hits.count(i) == 0) {
+      if (grid) grid->applyMiss(i);
+      if (tm) tm->touch(i);
+      touched->insert(i);
+    }
+  }
+  for (std::int64_t i : hits) {
+    if (grid) grid->applyHit(i);
+    if (tm) tm->touch(i);
+    touched->insert(i);
+  }
+}
+
+void randomScan(std::mt19937& rng, Scan* s) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < s->beam_count; ++i) {
+    const double v = u(rng);
+    s->flags[i] = kBeamOk;
+    s->ranges_m[i] = static_cast<float>(0.05 + 7.5 * u(rng));
+    if (v < 0.05)
+      s->flags[i] = kBeamInvalid;
+    else if (v < 0.08)
+      s->flags[i] = kBeamDazzle;
+    else if (v < 0.12)
+      s->flags[i] = kBeamOverflow;
+    else if (v < 0.15)
+      s->ranges_m[i] = static_cast<float>(s->range_max_m + 1.0);
+    else if (v < 0.17)
+      s->ranges_m[i] = 0.001f;  // below range_min
+  }
+}
+
+void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m) {
+  const GridGeometry g = geometry(yaw);
+  ScanInsertionOptions opt;
+  opt.max_free_range_m = max_free_range_m;
+  ScanInserter inserter(g, opt);
+  OccupancyGrid fast(g, OccupancyGridOptions{}), slow(g, OccupancyGridOptions{});
+  TimeMapOptions to;
+  to.forgetting_time_s = 20.0;
+  to.initial_value = 0.0;
+  TimeMap tfast(g, to), tslow(g, to);
+  std::mt19937 rng(static_cast<unsigned>(yaw * 1000 + with_occupancy + max_free_range_m));
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Scan scan = makeScan(181, -M_PI / 2, M_PI / 180, 8.0);
+  for (int k = 0; k < 150; ++k) {
+    randomScan(rng, &scan);
+    double x, y;
+    g.gridToWorld(u(rng) * 140 - 10, u(rng) * 120 - 10, &x, &y);  // sometimes outside
+    const Pose2 pose{x, y, u(rng) * 6.28};
+    std::set<std::int64_t> touched;
+    inserter.clearDirty();
+    inserter.insert(pose, scan, with_occupancy ? &fast : nullptr, &tfast);
+    naiveInsert(pose, scan, max_free_range_m, with_occupancy ? &slow : nullptr, &tslow, &touched);
+    for (std::int64_t i = 0; i < g.cellCount(); ++i) {
+      ASSERT_EQ(fast.logOdds(i), slow.logOdds(i)) << "scan " << k << " cell " << i;
+      ASSERT_EQ(tfast.value(i), tslow.value(i)) << "scan " << k << " cell " << i;
+    }
+    // The dirty window is the bounding box of the touched cells.
+    CellWindow box{g.width(), g.height(), 0, 0};
+    for (std::int64_t i : touched) {
+      const CellIndex c = g.fromLinear(i);
+      box.x0 = std::min(box.x0, c.cx);
+      box.y0 = std::min(box.y0, c.cy);
+      box.x1 = std::max(box.x1, c.cx + 1);
+      box.y1 = std::max(box.y1, c.cy + 1);
+    }
+    const CellWindow& d = inserter.dirtyWindow();
+    if (touched.empty()) {
+      ASSERT_TRUE(d.empty());
+    } else {
+      ASSERT_EQ(d.x0, box.x0);
+      ASSERT_EQ(d.y0, box.y0);
+      ASSERT_EQ(d.x1, box.x1);
+      ASSERT_EQ(d.y1, box.y1);
+    }
+    tfast.step(0.3);
+    tslow.step(0.3);
+  }
+}
+
+TEST(ScanInserterTest, MatchesNaiveReference) { compareWithNaive(0.0, true, 8.0); }
+TEST(ScanInserterTest, MatchesNaiveReferenceInRotatedGrid) { compareWithNaive(0.7, true, 5.0); }
+TEST(ScanInserterTest, MatchesNaiveReferenceTimeMapOnly) { compareWithNaive(-2.0, false, 8.0); }
+TEST(ScanInserterTest, MatchesNaiveReferenceWithoutFreeBeams) { compareWithNaive(1.3, true, 0.0); }
+
+TEST(ScanInserterTest, HitWinsOverMissesAndEachCellUpdatesOncePerScan) {
+  const GridGeometry g = geometry();
+  ScanInserter inserter(g, ScanInsertionOptions{});
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  TimeMap tm(g, TimeMapOptions{});
+  // Three beams from (0.025, 0.025): two along +x (1.0 m and 2.0 m), one at 0 rad again
+  // with 1.0 m: the cell at 1.0 m is hit by two beams and crossed by the 2.0 m one.
+  Scan scan = makeScan(3, 0.0, 0.0, 8.0);
+  scan.ranges_m[0] = 1.0f;
+  scan.ranges_m[1] = 2.0f;
+  scan.ranges_m[2] = 1.0f;
+  const Pose2 pose{0.025, 0.025, 0.0};
+  inserter.insert(pose, scan, &grid, &tm);
+  const OccupancyGridOptions o;
+  const std::int64_t hit1 = g.linear(g.worldToCell(1.025, 0.025));
+  const std::int64_t hit2 = g.linear(g.worldToCell(2.025, 0.025));
+  const std::int64_t between = g.linear(g.worldToCell(0.5, 0.025));
+  const std::int64_t start = g.linear(g.worldToCell(0.025, 0.025));
+  EXPECT_EQ(grid.logOdds(hit1), o.hit_delta);
+  EXPECT_EQ(grid.logOdds(hit2), o.hit_delta);
+  EXPECT_EQ(grid.logOdds(between), o.miss_delta);
+  EXPECT_EQ(grid.logOdds(start), o.miss_delta);
+  const std::int64_t beyond = g.linear(g.worldToCell(2.5, 0.025));
+  EXPECT_EQ(grid.logOdds(beyond), 0);
+  tm.step(60.0);
+  tm.touch(0);
+  inserter.insert(pose, scan, &grid, &tm);
+  EXPECT_EQ(grid.logOdds(hit1), 2 * o.hit_delta);
+  EXPECT_EQ(tm.value(hit2), 1.0);
+  EXPECT_EQ(tm.value(between), 1.0);
+  EXPECT_LT(tm.value(beyond), 1.0);
+}
+
+TEST(ScanInserterTest, BeamsWithoutReturnAreFreeUpToMaxFreeRange) {
+  const GridGeometry g = geometry();
+  ScanInsertionOptions opt;
+  opt.max_free_range_m = 1.5;
+  ScanInserter inserter(g, opt);
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  Scan scan = makeScan(4, M_PI / 2, 0.0, 4.0);
+  scan.flags[0] = kBeamOverflow;
+  scan.ranges_m[0] = 0.5f;  // overflow flag wins over the number
+  scan.ranges_m[1] = 9.0f;  // beyond range_max: no return
+  scan.flags[2] = kBeamInvalid;
+  scan.ranges_m[2] = 1.0f;
+  scan.flags[3] = kBeamDazzle;
+  scan.ranges_m[3] = 1.0f;
+  inserter.insert(Pose2{0.025, 0.025, 0.0}, scan, &grid, nullptr);
+  const OccupancyGridOptions o;
+  EXPECT_EQ(grid.logOdds(g.linear(g.worldToCell(0.025, 1.4))), o.miss_delta);
+  EXPECT_EQ(grid.logOdds(g.linear(g.worldToCell(0.025, 1.525))), o.miss_delta);  // end cell
+  EXPECT_EQ(grid.logOdds(g.linear(g.worldToCell(0.025, 1.6))), 0);
+  EXPECT_EQ(inserter.skippedBeams(), 2u);
+  int changed = 0;
+  for (std::int64_t i = 0; i < g.cellCount(); ++i) changed += grid.logOdds(i) != 0;
+  EXPECT_EQ(changed, 31);  // cells at y = 0 .. 1.525 m in one column
+  // update_occupancy = false leaves the grid alone but still feeds the time-map.
+  ScanInsertionOptions tm_only = opt;
+  tm_only.update_occupancy = false;
+  ScanInserter tm_inserter(g, tm_only);
+  OccupancyGrid untouched(g, OccupancyGridOptions{});
+  TimeMapOptions to;
+  to.initial_value = 0.0;
+  TimeMap tm(g, to);
+  tm_inserter.insert(Pose2{0.025, 0.025, 0.0}, scan, &untouched, &tm);
+  EXPECT_EQ(untouched.logOdds(g.linear(g.worldToCell(0.025, 1.4))), 0);
+  EXPECT_EQ(tm.value(g.linear(g.worldToCell(0.025, 1.4))), 1.0);
+}
+
+TEST(ScanInserterTest, NonFinitePoseIsRefused) {
+  const GridGeometry g = geometry();
+  ScanInserter inserter(g, ScanInsertionOptions{});
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  Scan scan = makeScan(10, 0.0, 0.1, 8.0);
+  for (int i = 0; i < 10; ++i) scan.ranges_m[i] = 1.0f;
+  inserter.insert(Pose2{std::nan(""), 0.0, 0.0}, scan, &grid, nullptr);
+  EXPECT_EQ(inserter.rejectedScans(), 1u);
+  EXPECT_TRUE(inserter.dirtyWindow().empty());
+  for (std::int64_t i = 0; i < g.cellCount(); ++i) ASSERT_EQ(grid.logOdds(i), 0);
+  // Out-of-range beam counts are clamped, never read past the arrays.
+  scan.beam_count = 100000;
+  inserter.insert(Pose2{0.5, 0.5, 0.0}, scan, &grid, nullptr);
+  scan.beam_count = -3;
+  inserter.insert(Pose2{0.5, 0.5, 0.0}, scan, &grid, nullptr);
+}
+
+TEST(ScanInserterTest, InsertDoesNotAllocate) {
+  const GridGeometry g = geometry(0.2, 300, 260);
+  ScanInserter inserter(g, ScanInsertionOptions{});
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  TimeMap tm(g, TimeMapOptions{});
+  std::mt19937 rng(11);
+  std::vector<Scan> scans(20, makeScan(361, -M_PI / 2, M_PI / 360, 8.0));
+  for (Scan& s : scans) randomScan(rng, &s);
+  scans[3].angle_increment_rad = M_PI / 720;  // a layout change too
+  const long before = g_allocations.load();
+  for (int k = 0; k < 200; ++k) {
+    const Scan& s = scans[k % scans.size()];
+    inserter.insert(Pose2{4.0 + 0.01 * k, 3.0, 0.05 * k}, s, &grid, &tm);
+    tm.step(0.1);
+  }
+  const long after = g_allocations.load();
+  EXPECT_EQ(after - before, 0);
+  // The counter itself works.
+  const long probe = g_allocations.load();
+  std::vector<int>* v = new std::vector<int>(10);
+  delete v;
+  EXPECT_GE(g_allocations.load() - probe, 2);
+  EXPECT_FALSE(inserter.dirtyWindow().empty());
+}
+
+}  // namespace
+}  // namespace deltamap::core
