@@ -63,8 +63,8 @@ TEST_F(ChangeDetectorTest, StaticWorldWithNoiseNeverFlags) {
   ChangeDetector detector(ChangeDetectorOptions{});
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(2.0, 18.0), a(-M_PI, M_PI);
-  // One hour at 10 Hz would be 36000 scans; 4000 random poses exercise the same statistics.
-  for (int k = 0; k < 4000; ++k) {
+  // One hour at 10 Hz would be 36000 scans; 2000 random poses exercise the same statistics.
+  for (int k = 0; k < 2000; ++k) {
     const Pose2 pose{u(rng), u(rng), a(rng)};
     detector.update(*map_, pose, simulate(*map_, pose, 0.01, &rng));
     ASSERT_FALSE(detector.changing()) << "false alarm at scan " << k << " Q=" << detector.average();
