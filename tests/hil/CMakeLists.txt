@@ -1,0 +1,1 @@
+deltamap_add_parts(lms200 p2os)
