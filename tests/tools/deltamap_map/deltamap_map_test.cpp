@@ -1,0 +1,196 @@
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+namespace {
+
+const std::string kBinary = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-map";
+const std::string kMaps = std::string(DELTAMAP_SHARED_DIR) + "/data/maps";
+const std::string kWarehouse = kMaps + "/aws-small-warehouse-002/map.yaml";
+const std::string kWillow = kMaps + "/willow-full-0.05/willow-full-0.05.yaml";
+
+struct ToolRun {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "deltamap_map_XXXXXX").string();
+    path_ = mkdtemp(pattern.data()) ? pattern : std::string();
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+std::string readAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Runs deltamap-map with arguments (already shell-quoted), capturing stdout and stderr.
+ToolRun run(const TempDir& dir, const std::string& args) {
+  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
+  const std::string command = "'" + kBinary + "' " + args + " >'" + out + "' 2>'" + err + "'";
+  const int status = std::system(command.c_str());
+  ToolRun r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = readAll(out);
+  r.err = readAll(err);
+  return r;
+}
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+int lineCount(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+TEST(DeltamapMapToolTest, InfoOnTheWarehouseMap) {
+  TempDir dir;
+  const ToolRun r = run(dir, "info " + q(kWarehouse));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("size:       1536 x 1504 cells"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("resolution: 0.02 m/cell"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("origin:     x -10 m, y -20.24 m, yaw 0 rad"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cells:      2310144 = free "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("known box:  cells x ["), std::string::npos) << r.out;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+}
+
+TEST(DeltamapMapToolTest, InfoJsonCountsAddUp) {
+  TempDir dir;
+  const ToolRun r = run(dir, "info --json " + q(kWillow));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(lineCount(r.out), 1);
+  EXPECT_NE(r.out.find("\"width\": 1165, \"height\": 945"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"resolution\": 0.05"), std::string::npos) << r.out;
+  auto field = [&](const std::string& key) {
+    const std::size_t at = r.out.find("\"" + key + "\": ");
+    EXPECT_NE(at, std::string::npos) << key;
+    return at == std::string::npos ? -1LL : std::stoll(r.out.substr(at + key.size() + 4));
+  };
+  const long long free = field("free"), occupied = field("occupied"), unknown = field("unknown");
+  EXPECT_GT(free, 0);
+  EXPECT_GT(occupied, 0);
+  EXPECT_GT(unknown, 0);
+  EXPECT_EQ(free + occupied + unknown, 1165LL * 945LL);
+}
+
+TEST(DeltamapMapToolTest, DiffOfAMapWithItselfAgreesEverywhere) {
+  TempDir dir;
+  const ToolRun r = run(dir, "diff --json " + q(kWarehouse) + " " + q(kWarehouse));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"disagree\": 0,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"acceptance_index\": 1.000000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"known_only_in_a\": 0, \"known_only_in_b\": 0"), std::string::npos)
+      << r.out;
+  // agree = every known cell: the same count info reports as free + occupied.
+  const ToolRun info = run(dir, "info --json " + q(kWarehouse));
+  ASSERT_EQ(info.exit_code, 0);
+  auto field = [](const std::string& text, const std::string& key) {
+    const std::size_t at = text.find("\"" + key + "\": ");
+    return at == std::string::npos ? -1LL : std::stoll(text.substr(at + key.size() + 4));
+  };
+  EXPECT_EQ(field(r.out, "agree"), field(info.out, "free") + field(info.out, "occupied"));
+  EXPECT_GT(field(r.out, "agree"), 0);
+}
+
+TEST(DeltamapMapToolTest, DiffSeesAnEditedCopy) {
+  TempDir dir;
+  // Convert to a copy, then overwrite a band of the copy's image with black (occupied).
+  const ToolRun c = run(dir, "convert " + q(kWarehouse) + " " + q(dir.file("copy.yaml")));
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  std::string pgm = readAll(dir.file("copy.pgm"));
+  const std::size_t data = pgm.size() - 1536u * 1504u;
+  int changed_free = 0;
+  for (std::size_t i = data + 700u * 1536u; i < data + 710u * 1536u; ++i) {
+    if (static_cast<unsigned char>(pgm[i]) == 254) ++changed_free;
+    pgm[i] = 0;
+  }
+  ASSERT_GT(changed_free, 0);
+  std::ofstream(dir.file("copy.pgm"), std::ios::binary) << pgm;
+  const ToolRun r = run(dir, "diff " + q(kWarehouse) + " " + q(dir.file("copy.yaml")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("disagree:         " + std::to_string(changed_free) + "\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("acceptance index: 1.000000"), std::string::npos) << r.out;
+}
+
+TEST(DeltamapMapToolTest, DiffRefusesDifferentGeometries) {
+  TempDir dir;
+  const ToolRun r = run(dir, "diff " + q(kWarehouse) + " " + q(kWillow));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("different geometry"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("1536x1504"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("1165x945"), std::string::npos) << r.err;
+}
+
+TEST(DeltamapMapToolTest, PngRendersTheMap) {
+  TempDir dir;
+  const ToolRun r = run(dir, "png " + q(kWillow) + " " + q(dir.file("willow.png")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const cv::Mat image = cv::imread(dir.file("willow.png"), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(image.empty());
+  EXPECT_EQ(image.cols, 1165);
+  EXPECT_EQ(image.rows, 945);
+  EXPECT_EQ(image.type(), CV_8UC1);
+}
+
+TEST(DeltamapMapToolTest, ConvertToScaleRoundTripsThroughDiff) {
+  TempDir dir;
+  const ToolRun c =
+      run(dir, "convert --mode scale " + q(kWillow) + " " + q(dir.file("scale.yaml")));
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_NE(readAll(dir.file("scale.yaml")).find("mode: scale"), std::string::npos);
+  const ToolRun r = run(dir, "diff --json " + q(kWillow) + " " + q(dir.file("scale.yaml")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"disagree\": 0,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"known_only_in_a\": 0, \"known_only_in_b\": 0"), std::string::npos)
+      << r.out;
+}
+
+TEST(DeltamapMapToolTest, ErrorsAreOneLineAndNonZero) {
+  TempDir dir;
+  std::ofstream(dir.file("bad.yaml")) << "image: m.pgm\nresolution: 0.1\n";
+  const std::string cases[] = {
+      "info " + q(dir.file("missing.yaml")),
+      "info " + q(dir.file("bad.yaml")),
+      "png " + q(kWillow) + " " + q(dir.file("no/such/dir/out.png")),
+      "convert --mode fancy " + q(kWillow) + " " + q(dir.file("x.yaml")),
+      "diff " + q(kWillow),
+      "frobnicate",
+      "",
+  };
+  for (const std::string& args : cases) {
+    const ToolRun r = run(dir, args);
+    EXPECT_NE(r.exit_code, 0) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << args << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind("deltamap-map: ", 0), 0u) << r.err;
+  }
+  const ToolRun missing = run(dir, "info " + q(dir.file("missing.yaml")));
+  EXPECT_NE(missing.err.find("missing.yaml"), std::string::npos) << missing.err;
+  const ToolRun bad = run(dir, "info " + q(dir.file("bad.yaml")));
+  EXPECT_NE(bad.err.find("missing key 'origin'"), std::string::npos) << bad.err;
+}
+
+}  // namespace

@@ -1,0 +1,20 @@
+# deltamap-map: command-line tool for ROS map_server maps (info, convert, diff, png; align when
+# tools/deltamap_map/align_command.cpp is present).
+set(_deltamap_map_sources main.cpp map_commands.cpp)
+set(_deltamap_map_deps deltamap_hal_files deltamap_core_grid CLI11::CLI11)
+set(_deltamap_map_align OFF)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/align_command.cpp)
+  if(TARGET deltamap_core_merge)
+    list(APPEND _deltamap_map_sources align_command.cpp)
+    list(APPEND _deltamap_map_deps deltamap_core_merge)
+    set(_deltamap_map_align ON)
+  else()
+    message(STATUS "deltamap-map: align_command.cpp present but deltamap_core_merge is not; "
+                   "building without the align subcommand")
+  endif()
+endif()
+deltamap_executable(deltamap_map SOURCES ${_deltamap_map_sources} DEPS ${_deltamap_map_deps})
+set_target_properties(deltamap_map PROPERTIES OUTPUT_NAME deltamap-map)
+if(_deltamap_map_align)
+  target_compile_definitions(deltamap_map PRIVATE DELTAMAP_HAVE_ALIGN)
+endif()
