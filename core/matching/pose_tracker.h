@@ -1,0 +1,76 @@
+#pragma once
+
+#include <Eigen/Core>
+
+#include "core/matching/ceres_scan_matcher.h"
+#include "core/matching/likelihood_field.h"
+#include "core/types/pose2.h"
+#include "core/types/scan.h"
+#include "core/types/status.h"
+
+namespace deltamap::core {
+
+struct PoseTrackerOptions {
+  Pose2 T_robot_laser;  // laser mounting pose on the robot
+  int beam_stride = 2;  // use every n-th beam for matching
+  CeresScanMatcherOptions matcher;
+  // A match whose near fraction is below this is "bad"; its correction is not applied
+  // (odometry only) and it counts toward the lost state.
+  double bad_quality = 0.35;
+  int lost_after_bad_scans = 5;  // this many consecutive bad scans: lost
+  // Hysteresis: while lost, this many consecutive matches at or above recover_quality recover.
+  double recover_quality = 0.55;
+  int recover_after_good_scans = 3;
+  int min_points = 20;  // fewer endpoints than this: no correction (the scan counts as bad)
+  Status validate() const;
+};
+
+enum class TrackingState { kUninitialized, kTracking, kLost };
+
+// Name of a tracking state ("uninitialized", "tracking", "lost").
+const char* trackingStateName(TrackingState state);
+
+// What the tracker knows after a scan.
+struct TrackingEstimate {
+  Pose2 T_map_robot;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  double quality = 0.0;          // near fraction of the endpoints at the estimate, [0, 1]
+  double mean_likelihood = 0.0;  // mean endpoint likelihood at the estimate
+  bool corrected = false;        // the scan match was applied (false: odometry only)
+  TrackingState state = TrackingState::kUninitialized;
+};
+
+// Position tracking (the paper assumes it, DESIGN.md "Pose tracking"): the odometry delta since
+// the previous scan predicts, a scan-to-map match on the likelihood field corrects; a robot
+// whose match quality stays bad for several scans reports itself lost, and recovers after
+// several good matches. Allocation-free after construction.
+class PoseTracker {
+ public:
+  // options must validate (DELTAMAP_CHECK).
+  explicit PoseTracker(const PoseTrackerOptions& options);
+
+  // Sets (or resets) the pose: T_map_robot at the moment odometry read T_odom_robot.
+  void initialize(const Pose2& T_map_robot, const Pose2& T_odom_robot);
+  // Processes one scan with the odometry pose at the scan's time. Without a field or before
+  // initialize() the estimate only follows odometry (state kUninitialized).
+  const TrackingEstimate& onScan(const LikelihoodField* field, const Scan& scan,
+                                 const Pose2& T_odom_robot);
+
+  const TrackingEstimate& estimate() const { return estimate_; }
+  TrackingState state() const { return estimate_.state; }
+  int consecutiveBadScans() const { return bad_streak_; }
+  const PoseTrackerOptions& options() const { return options_; }
+
+ private:
+  PoseTrackerOptions options_;
+  CeresScanMatcher matcher_;
+  ScanPoints points_;
+  ScanMatchResult match_;
+  TrackingEstimate estimate_;
+  Pose2 last_odom_;
+  bool initialized_ = false;
+  int bad_streak_ = 0;
+  int good_streak_ = 0;
+};
+
+}  // namespace deltamap::core

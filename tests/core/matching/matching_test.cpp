@@ -1,0 +1,451 @@
+#include <cmath>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/matching/ceres_scan_matcher.h"
+#include "core/matching/likelihood_field.h"
+#include "core/matching/pose_tracker.h"
+#include "tests/core/matching/alloc_counter.h"
+#include "tests/core/matching/synthetic_warehouse.h"
+
+namespace deltamap::core {
+namespace {
+
+using testing::Box;
+
+// Shared (expensive to build) warehouse map and field.
+struct Warehouse {
+  GridGeometry geometry = testing::warehouseGeometry();
+  std::vector<Box> boxes = testing::warehouseBoxes();
+  OccupancyGrid map = testing::rasterize(boxes, geometry);
+  LikelihoodField field{geometry, LikelihoodFieldOptions()};
+  Warehouse() { EXPECT_TRUE(field.rebuild(map).isOk()); }
+};
+
+const Warehouse& warehouse() {
+  static const Warehouse* w = new Warehouse();
+  return *w;
+}
+
+Scan scanAt(const std::vector<Box>& boxes, const Pose2& T_world_laser, std::mt19937* rng) {
+  Scan scan;
+  testing::simulateScan(boxes, T_world_laser, testing::LaserModel(), rng, &scan);
+  return scan;
+}
+
+double translationError(const Pose2& a, const Pose2& b) {
+  return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(LikelihoodFieldTest, OptionsValidate) {
+  LikelihoodFieldOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.sigma_m = 0.0;
+  EXPECT_FALSE(o.validate().isOk());
+  o = LikelihoodFieldOptions();
+  o.max_distance_m = std::nan("");
+  EXPECT_FALSE(o.validate().isOk());
+  o.max_distance_m = 20.0;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+TEST(LikelihoodFieldTest, MatchesBruteForceTruncatedDistance) {
+  const GridGeometry g = GridGeometry::create(Pose2{-1.0, 2.0, 0.0}, 0.1, 37, 29).value();
+  OccupancyGrid map(g, OccupancyGridOptions());
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> coin(0, 40);
+  std::vector<CellIndex> occupied;
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      const bool occ = coin(rng) == 0;
+      map.setLogOdds(g.linear({cx, cy}), occ ? 500 : -500);
+      if (occ) occupied.push_back({cx, cy});
+    }
+  }
+  LikelihoodFieldOptions o;
+  o.max_distance_m = 0.8;
+  LikelihoodField field(g, o);
+  ASSERT_TRUE(field.rebuild(map).isOk());
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      double best = 1e9;
+      for (const CellIndex& c : occupied) {
+        best = std::min(best, std::hypot(c.cx - cx, c.cy - cy) * g.resolution());
+      }
+      const double expected = std::min(std::max(best - 0.05, 0.0), 0.8);
+      ASSERT_NEAR(field.cellDistance(cx, cy), expected, 1e-12) << "cell " << cx << "," << cy;
+    }
+  }
+}
+
+TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
+  const Warehouse& w = warehouse();
+  OccupancyGrid map = w.map;
+  LikelihoodField incremental(w.geometry, LikelihoodFieldOptions());
+  ASSERT_TRUE(incremental.rebuild(map).isOk());
+  // A pallet appears in a corridor, and part of a block's wall disappears.
+  const CellWindow changed{60, 40, 90, 64};
+  for (int cy = changed.y0; cy < changed.y1; ++cy) {
+    for (int cx = changed.x0; cx < changed.x1; ++cx) {
+      const bool pallet = cx >= 64 && cx < 84 && cy >= 44 && cy < 60;
+      map.setLogOdds(w.geometry.linear({cx, cy}), pallet ? 500 : -500);
+    }
+  }
+  const CellWindow wall{100, 95, 140, 110};
+  for (int cy = wall.y0; cy < wall.y1; ++cy) {
+    for (int cx = wall.x0; cx < wall.x1; ++cx) map.setLogOdds(w.geometry.linear({cx, cy}), -500);
+  }
+  ASSERT_TRUE(incremental.update(map, changed).isOk());
+  ASSERT_TRUE(incremental.update(map, wall).isOk());
+  // The recomputed window is the changed one grown by the truncation distance.
+  const int reach = static_cast<int>(std::ceil(0.40 / 0.05 + 0.5));
+  EXPECT_EQ(incremental.lastUpdatedWindow().x0, wall.x0 - reach);
+  EXPECT_EQ(incremental.lastUpdatedWindow().y1, wall.y1 + reach);
+
+  LikelihoodField full(w.geometry, LikelihoodFieldOptions());
+  ASSERT_TRUE(full.rebuild(map).isOk());
+  ASSERT_EQ(incremental.distances().size(), full.distances().size());
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < full.distances().size(); ++i) {
+    if (incremental.distances()[i] != full.distances()[i]) ++differing;
+  }
+  EXPECT_EQ(differing, 0u);
+  // And the change did reach the field (the test is not vacuous).
+  std::size_t changed_cells = 0;
+  for (std::size_t i = 0; i < full.distances().size(); ++i) {
+    if (w.field.distances()[i] != full.distances()[i]) ++changed_cells;
+  }
+  EXPECT_GT(changed_cells, 1000u);
+}
+
+TEST(LikelihoodFieldTest, RefusesOtherGeometry) {
+  const Warehouse& w = warehouse();
+  const GridGeometry other = GridGeometry::create(Pose2{}, 0.05, 100, 100).value();
+  OccupancyGrid small(other, OccupancyGridOptions());
+  LikelihoodField field(w.geometry, LikelihoodFieldOptions());
+  const Status s = field.update(small, {0, 0, 10, 10});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_FALSE(s.message().empty());
+}
+
+TEST(LikelihoodFieldTest, InterpolationIsExactAtCellCentresAndTruncatedOutside) {
+  const Warehouse& w = warehouse();
+  for (const CellIndex c : {CellIndex{100, 100}, CellIndex{95, 103}, CellIndex{50, 300}}) {
+    double wx, wy;
+    w.geometry.cellCenter(c, &wx, &wy);
+    EXPECT_NEAR(w.field.distance(wx, wy), w.field.cellDistance(c.cx, c.cy), 1e-12);
+  }
+  EXPECT_EQ(w.field.distance(-1.0, 3.0), 0.40);
+  EXPECT_NEAR(w.field.likelihood(-1.0, 3.0), std::exp(-0.16 / 0.02), 1e-12);
+  // Distance 0 on the block's corner cell (5.0..5.05)², truncated 1 m away, and a free cell
+  // three cells west of the block's west face is 2.5 cells from that face.
+  EXPECT_EQ(w.field.cellDistance(100, 100), 0.0);
+  EXPECT_EQ(w.field.cellDistance(60, 60), 0.40);
+  EXPECT_NEAR(w.field.cellDistance(97, 150), 0.125, 1e-12);
+  // Between cell centres the interpolated distance crosses zero near the wall surface x = 5.
+  EXPECT_NEAR(w.field.distance(4.99, 10.0), 0.01, 0.01);
+  EXPECT_NEAR(w.field.likelihood(4.5, 10.0), std::exp(-0.16 / 0.02), 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+// Central-difference Jacobian of a 3-parameter cost function.
+Eigen::MatrixXd numericJacobian(const ceres::CostFunction& cost, const double* x, double h) {
+  const int m = cost.num_residuals();
+  Eigen::MatrixXd j(m, 3);
+  for (int k = 0; k < 3; ++k) {
+    double xp[3] = {x[0], x[1], x[2]}, xm[3] = {x[0], x[1], x[2]};
+    xp[k] += h;
+    xm[k] -= h;
+    std::vector<double> rp(static_cast<std::size_t>(m)), rm(static_cast<std::size_t>(m));
+    const double* pp[] = {xp};
+    const double* pm[] = {xm};
+    cost.Evaluate(pp, rp.data(), nullptr);
+    cost.Evaluate(pm, rm.data(), nullptr);
+    for (int r = 0; r < m; ++r)
+      j(r, k) = (rp[static_cast<std::size_t>(r)] - rm[static_cast<std::size_t>(r)]) / (2.0 * h);
+  }
+  return j;
+}
+
+Eigen::MatrixXd autoJacobian(const ceres::CostFunction& cost, const double* x) {
+  const int m = cost.num_residuals();
+  std::vector<double> r(static_cast<std::size_t>(m));
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> j(m, 3);
+  double* jacobians[] = {j.data()};
+  const double* params[] = {x};
+  EXPECT_TRUE(cost.Evaluate(params, r.data(), jacobians));
+  return j;
+}
+
+TEST(CeresScanMatcherTest, OccupiedSpaceJacobianMatchesNumericDifferentiation) {
+  const Warehouse& w = warehouse();
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int informative = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    // Points near the block corner at (5, 5), where the field has structure.
+    const double pose[3] = {4.5 + 0.1 * u(rng), 4.5 + 0.1 * u(rng), M_PI / 4 + 0.3 * u(rng)};
+    const double px = 0.6 + 0.2 * u(rng), py = 0.2 * u(rng);
+    std::unique_ptr<ceres::CostFunction> cost(
+        createOccupiedSpaceCostFunction(w.field, 0.7, px, py));
+    ASSERT_EQ(cost->num_residuals(), 1);
+    ASSERT_EQ(cost->parameter_block_sizes().size(), 1u);
+    const Eigen::MatrixXd a = autoJacobian(*cost, pose);
+    const Eigen::MatrixXd n = numericJacobian(*cost, pose, 1e-6);
+    EXPECT_LT((a - n).norm(), 1e-5 * (1.0 + n.norm())) << "auto " << a << " numeric " << n;
+    if (n.norm() > 1e-2) ++informative;
+  }
+  EXPECT_GT(informative, 10);  // the comparison ran where the gradient is not zero
+}
+
+TEST(CeresScanMatcherTest, PriorJacobianMatchesNumericDifferentiation) {
+  std::unique_ptr<ceres::CostFunction> cost(
+      createPosePriorCostFunction(Pose2{1.0, -2.0, 3.1}, 2.0, 5.0));
+  ASSERT_EQ(cost->num_residuals(), 3);
+  // Across the ±π seam the wrapped angle residual stays small and its derivative is 5.
+  const double pose[3] = {1.3, -2.2, -3.1};
+  const Eigen::MatrixXd a = autoJacobian(*cost, pose);
+  const Eigen::MatrixXd n = numericJacobian(*cost, pose, 1e-6);
+  EXPECT_LT((a - n).norm(), 1e-6);
+  EXPECT_NEAR(a(2, 2), 5.0, 1e-12);
+  double r[3];
+  const double* params[] = {pose};
+  cost->Evaluate(params, r, nullptr);
+  EXPECT_NEAR(r[2], 5.0 * (2.0 * M_PI - 6.2), 1e-9);
+}
+
+TEST(CeresScanMatcherTest, OptionsValidate) {
+  CeresScanMatcherOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.max_iterations = 0;
+  EXPECT_FALSE(o.validate().isOk());
+  o = CeresScanMatcherOptions();
+  o.translation_weight = -1.0;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+TEST(CeresScanMatcherTest, CorrectsPerturbedPriorBothSolvers) {
+  const Warehouse& w = warehouse();
+  std::mt19937 rng(11);
+  const Pose2 truth{17.3, 16.8, 1.7};  // at a corridor junction
+  const Scan scan = scanAt(w.boxes, truth, &rng);
+  ScanPoints points;
+  points.fromScan(scan, Pose2{}, 1);
+  ASSERT_GT(points.count, 200);
+  const Pose2 prior{truth.x_m + 0.08, truth.y_m - 0.06, truth.theta_rad + 0.03};
+  CeresScanMatcherOptions o;
+  o.max_iterations = 20;
+  o.translation_weight = 0.1;
+  o.rotation_weight = 0.1;
+  CeresScanMatcher tiny(o);
+  o.use_ceres_problem = true;
+  CeresScanMatcher reference(o);
+  ScanMatchResult a, b;
+  ASSERT_TRUE(tiny.match(w.field, prior, points, &a));
+  ASSERT_TRUE(reference.match(w.field, prior, points, &b));
+  EXPECT_LT(translationError(a.T_map_robot, truth), 0.01);
+  EXPECT_LT(std::abs(normalizeAngle(a.T_map_robot.theta_rad - truth.theta_rad)), 0.003);
+  EXPECT_LT(translationError(a.T_map_robot, b.T_map_robot), 0.002);
+  EXPECT_LT(a.final_cost, a.initial_cost);
+  EXPECT_GT(a.near_fraction, 0.9);
+  EXPECT_GT(a.mean_likelihood, 0.9);
+  // Covariance: symmetric positive definite, sub-centimetre standard deviations.
+  EXPECT_LT((a.covariance - a.covariance.transpose()).norm(), 1e-12);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(a.covariance);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT(std::sqrt(a.covariance(0, 0)), 0.01);
+}
+
+TEST(CeresScanMatcherTest, QualityDropsAwayFromTruth) {
+  const Warehouse& w = warehouse();
+  std::mt19937 rng(5);
+  const Pose2 truth{2.5, 10.0, M_PI / 2};
+  const Scan scan = scanAt(w.boxes, truth, &rng);
+  ScanPoints points;
+  points.fromScan(scan, Pose2{}, 2);
+  CeresScanMatcher matcher{CeresScanMatcherOptions()};
+  double mean_at, near_at, mean_off, near_off;
+  matcher.score(w.field, truth, points, &mean_at, &near_at);
+  matcher.score(w.field, Pose2{truth.x_m + 0.5, truth.y_m, truth.theta_rad + 0.2}, points,
+                &mean_off, &near_off);
+  EXPECT_GT(near_at, 0.95);
+  EXPECT_LT(near_off, 0.5);
+  EXPECT_GT(mean_at, mean_off + 0.3);
+}
+
+TEST(CeresScanMatcherTest, RefusesEmptyScanAndNonFinitePrior) {
+  const Warehouse& w = warehouse();
+  CeresScanMatcher matcher{CeresScanMatcherOptions()};
+  ScanPoints empty;
+  ScanMatchResult r;
+  r.point_count = -7;
+  EXPECT_FALSE(matcher.match(w.field, Pose2{2.5, 2.5, 0.0}, empty, &r));
+  ScanPoints one;
+  one.count = 1;
+  EXPECT_FALSE(matcher.match(w.field, Pose2{std::nan(""), 2.5, 0.0}, one, &r));
+  EXPECT_EQ(r.point_count, -7);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct TrackRun {
+  double max_error_m = 0.0;
+  double max_odometry_error_m = 0.0;
+  double mean_quality = 0.0;
+  int lost_scans = 0;
+};
+
+// Drives the tracker along the loop with noisy odometry; scans come from `world`.
+TrackRun runLoop(const LikelihoodField& field, const std::vector<Box>& world,
+                 const PoseTrackerOptions& options, unsigned seed, int max_steps = 1 << 30) {
+  std::mt19937 rng(seed);
+  const std::vector<Pose2> truth = testing::loopTrajectory(0.05);
+  PoseTracker tracker(options);
+  Pose2 odom{10.0, -3.0, 0.4};  // odometry frame is arbitrary
+  tracker.initialize(truth[0], odom);
+  TrackRun run;
+  Pose2 odom_only = truth[0];
+  const int steps = std::min<int>(static_cast<int>(truth.size()), max_steps);
+  for (int k = 1; k < steps; ++k) {
+    const Pose2 delta =
+        testing::noisyDelta(truth[k - 1].between(truth[k]), testing::OdometryNoise(), &rng);
+    odom = odom.compose(delta);
+    odom_only = odom_only.compose(delta);
+    const Scan scan = scanAt(world, truth[k].compose(options.T_robot_laser), &rng);
+    const TrackingEstimate& e = tracker.onScan(&field, scan, odom);
+    run.max_error_m = std::max(run.max_error_m, translationError(e.T_map_robot, truth[k]));
+    run.max_odometry_error_m =
+        std::max(run.max_odometry_error_m, translationError(odom_only, truth[k]));
+    run.mean_quality += e.quality;
+    if (e.state == TrackingState::kLost) ++run.lost_scans;
+  }
+  run.mean_quality /= std::max(1, steps - 1);
+  return run;
+}
+
+TEST(PoseTrackerTest, OptionsValidate) {
+  PoseTrackerOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.recover_quality = 0.1;  // below bad_quality: no hysteresis
+  EXPECT_FALSE(o.validate().isOk());
+  o = PoseTrackerOptions();
+  o.beam_stride = 0;
+  EXPECT_FALSE(o.validate().isOk());
+  o = PoseTrackerOptions();
+  o.matcher.max_iterations = -1;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+TEST(PoseTrackerTest, TracksWarehouseLoopWithNoisyOdometryWithinFiveCentimetres) {
+  const Warehouse& w = warehouse();
+  PoseTrackerOptions o;
+  o.T_robot_laser = Pose2{0.15, 0.0, 0.0};  // the laser sits ahead of the wheel axle
+  const TrackRun run = runLoop(w.field, w.boxes, o, 21);
+  EXPECT_LT(run.max_error_m, 0.05);
+  EXPECT_GT(run.max_odometry_error_m, 0.3);  // odometry alone drifts far more
+  EXPECT_GT(run.mean_quality, 0.9);
+  EXPECT_EQ(run.lost_scans, 0);
+}
+
+TEST(PoseTrackerTest, WrongMapRegionDegradesQuality) {
+  const Warehouse& w = warehouse();
+  // The world changed: goods stacked along the south corridor, a block shifted by a metre.
+  std::vector<Box> changed = w.boxes;
+  changed[4] = {5.0, 6.0, 15.0, 16.0};
+  for (int i = 0; i < 6; ++i) changed.push_back({6.0 + 1.5 * i, 3.6, 7.0 + 1.5 * i, 4.6});
+  const int steps = 250;  // the first side of the loop
+  const TrackRun good = runLoop(w.field, w.boxes, PoseTrackerOptions(), 4, steps);
+  const TrackRun bad = runLoop(w.field, changed, PoseTrackerOptions(), 4, steps);
+  EXPECT_GT(good.mean_quality, 0.9);
+  EXPECT_LT(bad.mean_quality, good.mean_quality - 0.1);
+}
+
+TEST(PoseTrackerTest, GoesLostWhenScansDoNotFitAndRecoversWithHysteresis) {
+  const Warehouse& w = warehouse();
+  PoseTrackerOptions o;
+  o.lost_after_bad_scans = 4;
+  o.recover_after_good_scans = 3;
+  PoseTracker tracker(o);
+  EXPECT_EQ(tracker.state(), TrackingState::kUninitialized);
+  std::mt19937 rng(9);
+  const Pose2 truth{2.5, 12.0, M_PI / 2};
+  tracker.initialize(truth, Pose2{});
+  const Scan fits = scanAt(w.boxes, truth, &rng);
+  // A world that has nothing in common with the map (an open hall with scattered posts).
+  std::vector<Box> hall;
+  for (int i = 0; i < 12; ++i) {
+    hall.push_back({-10.0 + 1.7 * i, 13.5 + 0.4 * (i % 3), -9.8 + 1.7 * i, 13.7 + 0.4 * (i % 3)});
+  }
+  const Scan alien = scanAt(hall, Pose2{-2.0, 10.0, M_PI / 2}, &rng);
+
+  EXPECT_EQ(tracker.onScan(&w.field, fits, Pose2{}).state, TrackingState::kTracking);
+  for (int i = 0; i < 3; ++i) {
+    const TrackingEstimate& e = tracker.onScan(&w.field, alien, Pose2{});
+    EXPECT_EQ(e.state, TrackingState::kTracking) << i;  // not yet: hysteresis
+    EXPECT_FALSE(e.corrected);
+    EXPECT_LT(e.quality, o.bad_quality);
+  }
+  EXPECT_EQ(tracker.onScan(&w.field, alien, Pose2{}).state, TrackingState::kLost);
+  EXPECT_EQ(tracker.consecutiveBadScans(), 4);
+  // One good scan is not enough to recover, the third in a row is.
+  EXPECT_EQ(tracker.onScan(&w.field, fits, Pose2{}).state, TrackingState::kLost);
+  EXPECT_EQ(tracker.onScan(&w.field, alien, Pose2{}).state, TrackingState::kLost);
+  EXPECT_EQ(tracker.onScan(&w.field, fits, Pose2{}).state, TrackingState::kLost);
+  EXPECT_EQ(tracker.onScan(&w.field, fits, Pose2{}).state, TrackingState::kLost);
+  const TrackingEstimate& back = tracker.onScan(&w.field, fits, Pose2{});
+  EXPECT_EQ(back.state, TrackingState::kTracking);
+  EXPECT_TRUE(back.corrected);
+  EXPECT_LT(translationError(back.T_map_robot, truth), 0.02);
+  EXPECT_STREQ(trackingStateName(back.state), "tracking");
+}
+
+TEST(PoseTrackerTest, WithoutFieldFollowsOdometry) {
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(Pose2{1.0, 1.0, 0.0}, Pose2{5.0, 5.0, M_PI / 2});
+  Scan scan;
+  const TrackingEstimate& e = tracker.onScan(nullptr, scan, Pose2{5.0, 6.0, M_PI / 2});
+  EXPECT_NEAR(e.T_map_robot.x_m, 2.0, 1e-12);
+  EXPECT_NEAR(e.T_map_robot.y_m, 1.0, 1e-12);
+  EXPECT_FALSE(e.corrected);
+}
+
+TEST(PoseTrackerTest, AllocationCounterSeesAllocations) {
+  testing::AllocationCounter counter;
+  auto v = std::make_unique<std::vector<int>>(1000, 1);
+  EXPECT_GE(counter.allocations(), 2);
+}
+
+TEST(PoseTrackerTest, PerScanPathDoesNotAllocate) {
+  const Warehouse& w = warehouse();
+  std::mt19937 rng(13);
+  const std::vector<Pose2> truth = testing::loopTrajectory(0.05);
+  std::vector<Scan> scans;
+  for (int k = 0; k < 40; ++k)
+    scans.push_back(scanAt(w.boxes, truth[static_cast<std::size_t>(k)], &rng));
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(truth[0], truth[0]);
+  tracker.onScan(&w.field, scans[1], truth[1]);  // warm-up (nothing should be lazy anyway)
+  long allocations = 0;
+  double max_error = 0.0;
+  {
+    testing::AllocationCounter counter;
+    for (int k = 2; k < 40; ++k) {
+      const TrackingEstimate& e = tracker.onScan(&w.field, scans[static_cast<std::size_t>(k)],
+                                                 truth[static_cast<std::size_t>(k)]);
+      max_error =
+          std::max(max_error, translationError(e.T_map_robot, truth[static_cast<std::size_t>(k)]));
+    }
+    allocations = counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_LT(max_error, 0.03);
+}
+
+}  // namespace
+}  // namespace deltamap::core
