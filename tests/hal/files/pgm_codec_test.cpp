@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
 #include <string>
 
 namespace deltamap::hal {
@@ -113,6 +114,49 @@ TEST(PgmCodecTest, EncodeDecodeRoundTrip) {
   EXPECT_EQ(back->pixels, image.pixels);
   image.channels = 2;
   EXPECT_FALSE(encodePgm(image).isOk());
+}
+
+TEST(PgmCodecTest, MutatedFilesNeverCrashAndDecodeConsistently) {
+  RasterImage image;
+  image.width = 9;
+  image.height = 7;
+  for (int i = 0; i < 63; ++i) image.pixels.push_back(static_cast<std::uint8_t>(i * 4));
+  const std::string binary = *encodePgm(image);
+  std::string ascii = "P2\n# c\n9 7\n255\n";
+  for (std::uint8_t p : image.pixels) ascii += std::to_string(p) + (p % 3 ? " " : "\n");
+  std::mt19937 rng(1234);
+  int decoded = 0;
+  for (const std::string& original : {binary, ascii}) {
+    for (int trial = 0; trial < 3000; ++trial) {
+      std::string bytes = original;
+      const int edits = 1 + static_cast<int>(rng() % 4);
+      for (int e = 0; e < edits; ++e) {
+        const std::size_t at = rng() % bytes.size();
+        switch (rng() % 3) {
+          case 0:
+            bytes[at] = static_cast<char>(rng());
+            break;
+          case 1:
+            bytes.erase(at, 1 + rng() % 3);
+            break;
+          default:
+            bytes.insert(at, 1, static_cast<char>(rng() % 2 ? ' ' : '0' + rng() % 10));
+            break;
+        }
+        if (bytes.empty()) bytes = "P";
+      }
+      core::Result<RasterImage> r = decodePgm(bytes, 1000);
+      if (r.isOk()) {
+        ++decoded;
+        ASSERT_EQ(r->pixels.size(), static_cast<std::size_t>(r->width) * r->height);
+        ASSERT_LE(static_cast<std::int64_t>(r->width) * r->height, 1000);
+      } else {
+        ASSERT_FALSE(r.status().message().empty());
+        ASSERT_EQ(r.status().message().find('\n'), std::string::npos) << r.status().message();
+      }
+    }
+  }
+  EXPECT_GT(decoded, 0);  // some mutations (pixel bytes) stay valid
 }
 
 }  // namespace

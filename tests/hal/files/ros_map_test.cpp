@@ -430,6 +430,42 @@ TEST(RosMapErrorTest, CorruptPng) {
   expectLoadError(dir.write("t.yaml", yaml("t.png")), "t.png: PNG is truncated");
 }
 
+TEST(RosMapErrorTest, MutatedYamlNeverCrashesAndErrorsStayOneLine) {
+  const std::string original =
+      "image: m.pgm\nresolution: 0.05\norigin: [-1.5, 2.0, 0.1]\nnegate: 0\n"
+      "occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: scale\n";
+  const std::string alphabet = "[]{}:,-#'\"\n .0123456789abcnx&*!|>%@`";
+  std::mt19937 rng(99);
+  int parsed = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string text = original;
+    const int edits = 1 + static_cast<int>(rng() % 3);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = rng() % text.size();
+      if (rng() % 2) {
+        text[at] = alphabet[rng() % alphabet.size()];
+      } else {
+        text.erase(at, 1);
+      }
+      if (text.empty()) text = "x";
+    }
+    core::Result<RosMapMetadata> meta = parseRosMapMetadata(text, "fuzz.yaml");
+    if (meta.isOk()) {
+      ++parsed;
+      ASSERT_TRUE(std::isfinite(meta->resolution) && meta->resolution > 0.0);
+      ASSERT_TRUE(meta->origin.isFinite());
+      ASSERT_TRUE(meta->free_thresh >= 0.0 && meta->free_thresh < meta->occupied_thresh &&
+                  meta->occupied_thresh <= 1.0);
+      ASSERT_FALSE(meta->image.empty());
+    } else {
+      const std::string& m = meta.status().message();
+      ASSERT_EQ(m.rfind("fuzz.yaml: ", 0), 0u) << m;
+      ASSERT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+  }
+  EXPECT_GT(parsed, 0);
+}
+
 // ---- The real maps in shared/data. ----
 
 struct RealMap {
