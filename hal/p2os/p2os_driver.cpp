@@ -284,12 +284,22 @@ void P2osDriver::handlePacket(const p2os::PacketView& packet) {
       status_.battery_v = sip.batteryVolts();
       status_.connected = true;
     }
-    if (!odometry_ring_.push(odometry)) {
+    bool dropped = false;
+    {
+      std::lock_guard<std::mutex> lock(odometry_mutex_);
+      odometry_ring_[odometry_head_] = odometry;
+      odometry_head_ = (odometry_head_ + 1) % kOdometryRing;
+      if (odometry_count_ == kOdometryRing) {
+        dropped = true;  // the oldest unread sample was overwritten
+      } else {
+        ++odometry_count_;
+      }
+    }
+    odometry_cv_.notify_all();
+    if (dropped) {
       std::lock_guard<std::mutex> lock(state_mutex_);
       ++counters_.odometry_dropped;
     }
-    std::lock_guard<std::mutex> lock(odometry_mutex_);
-    odometry_cv_.notify_all();
     return;
   }
   std::lock_guard<std::mutex> lock(state_mutex_);
@@ -410,18 +420,21 @@ void P2osDriver::shutdown() {
 }
 
 core::Status P2osDriver::next(core::Odometry* odometry, std::int64_t timeout_us) {
-  if (odometry_ring_.pop(odometry)) return core::Status::ok();
   const core::TimestampUs deadline = clock_->now() + timeout_us;
   std::unique_lock<std::mutex> lock(odometry_mutex_);
   for (;;) {
-    if (odometry_ring_.pop(odometry)) return core::Status::ok();
+    if (odometry_count_ > 0) {
+      const std::size_t oldest = (odometry_head_ + kOdometryRing - odometry_count_) % kOdometryRing;
+      *odometry = odometry_ring_[oldest];
+      --odometry_count_;
+      return core::Status::ok();
+    }
     const core::TimestampUs now = clock_->now();
     if (now >= deadline || !running_.load()) break;
     // Bounded waits: the clock may be simulated, so never trust a single long wait.
     odometry_cv_.wait_for(lock, std::chrono::microseconds(std::min<std::int64_t>(
                                     deadline - now, options_.poll_slice_us)));
   }
-  if (odometry_ring_.pop(odometry)) return core::Status::ok();
   return core::Status(core::StatusCode::kTimeout, "no odometry");
 }
 

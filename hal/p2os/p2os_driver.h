@@ -8,7 +8,6 @@
 #include <string>
 #include <thread>
 
-#include "core/common/spsc_ring.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
 #include "hal/interfaces/clock.h"
@@ -59,17 +58,17 @@ struct P2osCounters {
   std::uint64_t keepalives = 0;
   std::uint64_t commands_sent = 0;
   std::uint64_t write_errors = 0;
-  std::uint64_t odometry_dropped = 0;  // consumer too slow, ring full
+  std::uint64_t odometry_dropped = 0;  // oldest samples overwritten, consumer too slow
   std::uint64_t skipped_bytes = 0;
 };
 
 // MobileBase over a Pioneer P2OS/ARCOS controller on a SerialPort (spec Part B).
 //
 // Threading: start() runs the handshake on the caller's thread, then a reader thread owns the
-// port: it parses SIPs into odometry (handed over through an SpscRing, so next() must be called
-// from one consumer thread), sends pending commands, feeds the watchdog every
+// port: it parses SIPs into odometry (handed over through a fixed 64-sample ring under a mutex
+// that drops the oldest sample when full), sends pending commands, feeds the watchdog every
 // keepalive_period_us, and reconnects with exponential backoff after link_timeout_us of
-// silence. command(), stop(), status(), stats() and counters() are thread-safe.
+// silence. All public methods are thread-safe; a sample is returned by next() once.
 class P2osDriver final : public MobileBase {
  public:
   // port and clock must outlive the driver.
@@ -146,8 +145,12 @@ class P2osDriver final : public MobileBase {
   SetPoint set_point_;
   bool set_point_dirty_ = false;
 
-  // Odometry hand-over.
-  core::SpscRing<core::Odometry, 64> odometry_ring_;
+  // Odometry hand-over: a fixed ring under a mutex that overwrites the oldest sample when the
+  // consumer falls behind (so next() never hands out stale odometry after a stall).
+  static constexpr std::size_t kOdometryRing = 64;
+  std::array<core::Odometry, kOdometryRing> odometry_ring_{};
+  std::size_t odometry_head_ = 0;   // next slot to write
+  std::size_t odometry_count_ = 0;  // unread samples
   std::mutex odometry_mutex_;
   std::condition_variable odometry_cv_;
 

@@ -215,8 +215,7 @@ void P2osEmulator::sendPacket(const std::uint8_t* data, std::size_t size) {
     std::uniform_int_distribution<int> bit(0, 7);
     out[pos(rng_)] ^= static_cast<std::uint8_t>(1u << bit(rng_));
     ++counters_.bytes_flipped;
-  }
-  if (drop_packets_ > 0 && size > 1) {
+  } else if (drop_packets_ > 0 && size > 1) {  // one fault per packet
     --drop_packets_;
     std::uniform_int_distribution<std::size_t> pos(0, size - 1);
     const std::size_t p = pos(rng_);
