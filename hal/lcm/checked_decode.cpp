@@ -81,7 +81,7 @@ core::Status precheck(const std::uint8_t* bytes, std::size_t size, const deltama
   }
   // Bytes per tile across the parallel arrays (tile_x ... payload_size).
   static const int per_tile_bytes = [] {
-    T one;
+    T one{};
     one.tile_count = 1;
     one.tile_x.resize(1);
     one.tile_y.resize(1);

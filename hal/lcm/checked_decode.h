@@ -79,6 +79,9 @@ void reserveMessage(deltamap::tile_digest_t* msg);
 void reserveMessage(deltamap::tile_request_t* msg);
 void reserveMessage(deltamap::laser_scan_t* msg);
 void reserveMessage(deltamap::robot_status_t* msg);
+// Fixed-size messages need no reservation.
+template <typename T>
+void reserveMessage(T*) {}
 
 // Tally of checked-decode outcomes, one counter per failure kind (health counters).
 struct DecodeCounters {

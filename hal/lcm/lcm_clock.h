@@ -43,8 +43,8 @@ class LcmClock final : public Clock {
 
   const std::string channel_;
   const std::int64_t stall_us_;
-  deltamap::sim_clock_t message_;  // handle thread only
-  SeqTracker seq_;                 // handle thread only
+  deltamap::sim_clock_t message_{};  // handle thread only
+  SeqTracker seq_;                   // handle thread only
   std::atomic<core::TimestampUs> now_us_{0};
   std::atomic<bool> has_time_{false};
   std::atomic<bool> paused_{false};

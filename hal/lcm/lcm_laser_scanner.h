@@ -40,8 +40,8 @@ class LcmLaserScanner final : public LaserScanner {
 
   const int robot_id_;
   const std::string channel_;
-  deltamap::laser_scan_t message_;  // decode target, touched only by the handle thread
-  SeqTracker seq_;                  // handle thread only
+  deltamap::laser_scan_t message_{};  // decode target, touched only by the handle thread
+  SeqTracker seq_;                    // handle thread only
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   core::Scan pending_;  // guarded by mutex_

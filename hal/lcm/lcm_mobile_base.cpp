@@ -108,13 +108,14 @@ core::Status LcmMobileBase::command(double v_mps, double w_radps) {
     stamp_us = last_stamp_us_;
   }
   std::lock_guard<std::mutex> lock(command_mutex_);
-  command_.header.seq = publisher_.nextSeq();
   command_.header.stamp_us = stamp_us;
   command_.v_mps = v_mps;
   command_.w_radps = w_radps;
   command_.enable_motors = true;
   core::Status valid = validateMessage(command_);
   if (!valid.isOk()) return valid;
+  // Only commands that go out take a sequence number, so the receiver sees no false gaps.
+  command_.header.seq = publisher_.nextSeq();
   return publisher_.publish(command_);
 }
 

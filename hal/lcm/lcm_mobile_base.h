@@ -53,8 +53,8 @@ class LcmMobileBase final : public MobileBase {
   const int command_timeout_ms_;
   const Clock* clock_;
   const std::string odometry_channel_;
-  deltamap::odometry_t message_;  // decode target, handle thread only
-  SeqTracker seq_;                // handle thread only
+  deltamap::odometry_t message_{};  // decode target, handle thread only
+  SeqTracker seq_;                  // handle thread only
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   core::Odometry pending_;  // guarded by mutex_
@@ -64,7 +64,7 @@ class LcmMobileBase final : public MobileBase {
   LcmLinkStats link_;
   core::TimestampUs last_stamp_us_ = 0;
   mutable std::mutex command_mutex_;
-  deltamap::velocity_command_t command_;           // guarded by command_mutex_
+  deltamap::velocity_command_t command_{};         // guarded by command_mutex_
   RawPublisher publisher_;                         // guarded by command_mutex_
   std::unique_ptr<RawSubscription> subscription_;  // last: unsubscribed first
 };

@@ -25,7 +25,7 @@
 namespace deltamap::testing {
 
 inline deltamap::header_t sampleHeader(std::int32_t sender_id, std::int64_t seq) {
-  deltamap::header_t h;
+  deltamap::header_t h{};
   h.schema_version = deltamap::header_t::SCHEMA_VERSION;
   h.sender_id = sender_id;
   h.seq = seq;
@@ -34,7 +34,7 @@ inline deltamap::header_t sampleHeader(std::int32_t sender_id, std::int64_t seq)
 }
 
 inline deltamap::map_geometry_t sampleGeometry() {
-  deltamap::map_geometry_t g;
+  deltamap::map_geometry_t g{};
   g.origin_x_m = -12.5;
   g.origin_y_m = 3.25;
   g.origin_yaw_rad = 0.125;
@@ -47,7 +47,7 @@ inline deltamap::map_geometry_t sampleGeometry() {
 // One full 32x32 raw tile: the largest tile message.
 inline deltamap::map_tiles_t sampleMapTiles() {
   using T = deltamap::map_tiles_t;
-  T m;
+  T m{};
   m.header = sampleHeader(3, 41);
   m.geometry = sampleGeometry();
   m.tile_count = 1;
@@ -72,7 +72,7 @@ inline deltamap::map_tiles_t sampleMapTiles() {
 
 inline deltamap::tile_digest_t sampleTileDigest() {
   using T = deltamap::tile_digest_t;
-  T m;
+  T m{};
   m.header = sampleHeader(3, 7);
   m.geometry = sampleGeometry();
   m.geometry.width_cells = 1024;  // 32 x 32 = 1024 tiles
@@ -86,7 +86,7 @@ inline deltamap::tile_digest_t sampleTileDigest() {
 
 inline deltamap::tile_request_t sampleTileRequest() {
   using T = deltamap::tile_request_t;
-  T m;
+  T m{};
   m.header = sampleHeader(4, 2);
   m.target_id = 3;
   m.tile_count = T::MAX_TILES;
@@ -95,7 +95,7 @@ inline deltamap::tile_request_t sampleTileRequest() {
 }
 
 inline deltamap::pose_t samplePose() {
-  deltamap::pose_t m;
+  deltamap::pose_t m{};
   m.header = sampleHeader(3, 100);
   m.x_m = 10.5;
   m.y_m = -4.25;
@@ -107,7 +107,7 @@ inline deltamap::pose_t samplePose() {
 
 inline deltamap::laser_scan_t sampleLaserScan(std::int32_t sender_id = 3, std::int64_t seq = 55) {
   using T = deltamap::laser_scan_t;
-  T m;
+  T m{};
   m.header = sampleHeader(sender_id, seq);
   m.angle_min_rad = -1.5707963267948966 + 0.6981317007977318;  // -50 deg
   m.angle_increment_rad = 0.004363323129985824;                // 0.25 deg
@@ -123,7 +123,7 @@ inline deltamap::laser_scan_t sampleLaserScan(std::int32_t sender_id = 3, std::i
 }
 
 inline deltamap::odometry_t sampleOdometry(std::int32_t sender_id = 3, std::int64_t seq = 9) {
-  deltamap::odometry_t m;
+  deltamap::odometry_t m{};
   m.header = sampleHeader(sender_id, seq);
   m.x_m = 1.25;
   m.y_m = 2.5;
@@ -139,7 +139,7 @@ inline deltamap::odometry_t sampleOdometry(std::int32_t sender_id = 3, std::int6
 }
 
 inline deltamap::velocity_command_t sampleVelocityCommand() {
-  deltamap::velocity_command_t m;
+  deltamap::velocity_command_t m{};
   m.header = sampleHeader(3, 12);
   m.target_id = 3;
   m.v_mps = 0.3;
@@ -151,7 +151,7 @@ inline deltamap::velocity_command_t sampleVelocityCommand() {
 
 inline deltamap::sim_clock_t sampleSimClock(std::int64_t sim_time_us = 5000000,
                                             std::int64_t seq = 50) {
-  deltamap::sim_clock_t m;
+  deltamap::sim_clock_t m{};
   m.header = sampleHeader(deltamap::header_t::WORLD_SERVER_ID, seq);
   m.header.stamp_us = sim_time_us;
   m.sim_time_us = sim_time_us;
@@ -162,7 +162,7 @@ inline deltamap::sim_clock_t sampleSimClock(std::int64_t sim_time_us = 5000000,
 
 inline deltamap::robot_status_t sampleRobotStatus() {
   using T = deltamap::robot_status_t;
-  T m;
+  T m{};
   m.header = sampleHeader(3, 60);
   m.mode = T::MODE_STORING;
   m.change_score = 0.375f;
@@ -181,7 +181,7 @@ inline deltamap::robot_status_t sampleRobotStatus() {
 }
 
 inline deltamap::auction_call_t sampleAuctionCall() {
-  deltamap::auction_call_t m;
+  deltamap::auction_call_t m{};
   m.header = sampleHeader(1, 20);
   m.auction_id = 300;
   m.goal_id = 12;
@@ -193,7 +193,7 @@ inline deltamap::auction_call_t sampleAuctionCall() {
 }
 
 inline deltamap::bid_t sampleBid() {
-  deltamap::bid_t m;
+  deltamap::bid_t m{};
   m.header = sampleHeader(2, 21);
   m.auctioneer_id = 1;
   m.auction_id = 300;
@@ -203,7 +203,7 @@ inline deltamap::bid_t sampleBid() {
 }
 
 inline deltamap::award_t sampleAward() {
-  deltamap::award_t m;
+  deltamap::award_t m{};
   m.header = sampleHeader(1, 22);
   m.auction_id = 300;
   m.goal_id = 12;
@@ -216,7 +216,7 @@ inline deltamap::award_t sampleAward() {
 }
 
 inline deltamap::award_ack_t sampleAwardAck() {
-  deltamap::award_ack_t m;
+  deltamap::award_ack_t m{};
   m.header = sampleHeader(2, 23);
   m.auctioneer_id = 1;
   m.auction_id = 300;
@@ -226,7 +226,7 @@ inline deltamap::award_ack_t sampleAwardAck() {
 }
 
 inline deltamap::goal_t sampleGoal() {
-  deltamap::goal_t m;
+  deltamap::goal_t m{};
   m.header = sampleHeader(deltamap::header_t::OPERATOR_ID, 4);
   m.robot_id = 2;
   m.owner_id = deltamap::header_t::OPERATOR_ID;

@@ -1,0 +1,11 @@
+# tests/hal/lcm: checked decoding and the LCM HAL backend (over memq://, no network).
+deltamap_test(checked_decode_test
+  SOURCES checked_decode_test.cpp
+  DEPS deltamap_hal_lcm
+  LABELS hal lcm)
+
+deltamap_test(lcm_hal_test
+  SOURCES lcm_hal_test.cpp
+  DEPS deltamap_hal_lcm
+  LABELS hal lcm
+  TIMEOUT 60)

@@ -1,0 +1,357 @@
+#include <gtest/gtest.h>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "hal/lcm/channels.h"
+#include "hal/lcm/checked_decode.h"
+#include "hal/lcm/lcm_clock.h"
+#include "hal/lcm/lcm_handle_thread.h"
+#include "hal/lcm/lcm_laser_scanner.h"
+#include "hal/lcm/lcm_link.h"
+#include "hal/lcm/lcm_mobile_base.h"
+#include "tests/lcmtypes/sample_messages.h"
+
+namespace deltamap::hal {
+namespace {
+
+// Generous: next() returns as soon as the message is there; this only bounds a broken test.
+constexpr std::int64_t kWaitUs = 5000000;
+constexpr int kRobot = 3;
+
+// A fake world server on the same in-process LCM (memq://: no network at all).
+class FakeWorldServer {
+ public:
+  explicit FakeWorldServer(::lcm::LCM* lcm)
+      : scan_(lcm, simRobotChannel(kDefaultSimPrefix, kRobot, kSimScan), 4096),
+        odom_(lcm, simRobotChannel(kDefaultSimPrefix, kRobot, kSimOdom), 256),
+        clock_(lcm, simClockChannel(kDefaultSimPrefix), 256),
+        lcm_(lcm) {}
+
+  void publishScan(std::int64_t seq, std::int32_t sender = kRobot, float first_range_m = 1.0f) {
+    deltamap::laser_scan_t m = deltamap::testing::sampleLaserScan(sender, seq);
+    m.ranges_m[0] = first_range_m;
+    ASSERT_TRUE(scan_.publish(m).isOk());
+  }
+  void publishOdometry(std::int64_t seq, double x_m) {
+    deltamap::odometry_t m = deltamap::testing::sampleOdometry(kRobot, seq);
+    m.x_m = x_m;
+    ASSERT_TRUE(odom_.publish(m).isOk());
+  }
+  void publishClock(std::int64_t seq, std::int64_t sim_time_us) {
+    ASSERT_TRUE(clock_.publish(deltamap::testing::sampleSimClock(sim_time_us, seq)).isOk());
+  }
+  void publishBytes(const std::string& channel, const std::vector<std::uint8_t>& bytes) {
+    ASSERT_EQ(lcm_->publish(channel, bytes.data(), static_cast<unsigned>(bytes.size())), 0);
+  }
+
+ private:
+  RawPublisher scan_;
+  RawPublisher odom_;
+  RawPublisher clock_;
+  ::lcm::LCM* lcm_;
+};
+
+template <typename T>
+std::vector<std::uint8_t> encode(const T& msg) {
+  std::vector<std::uint8_t> bytes(msg.getEncodedSize());
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+LcmHalOptions robotOptions() {
+  LcmHalOptions options;
+  options.robot_id = kRobot;
+  return options;
+}
+
+TEST(LcmHalOptionsTest, RefusesBadOptions) {
+  ::lcm::LCM lcm("memq://");
+  LcmHalOptions options = robotOptions();
+  options.robot_id = 256;
+  EXPECT_FALSE(LcmLaserScanner::create(&lcm, options).isOk());
+  options = robotOptions();
+  options.channel_prefix = "";
+  EXPECT_FALSE(LcmMobileBase::create(&lcm, options).isOk());
+  options = robotOptions();
+  options.command_timeout_ms = 0;
+  EXPECT_FALSE(LcmMobileBase::create(&lcm, options).isOk());
+  EXPECT_FALSE(LcmClock::create(nullptr, robotOptions()).isOk());
+  EXPECT_EQ(simRobotChannel("SIM", 3, kSimScan), "SIM_R3_SCAN");
+  EXPECT_EQ(simClockChannel("SIM"), "SIM_CLOCK");
+  EXPECT_EQ(robotChannel(12, kRobotPose), "DELTAMAP_R12_POSE");
+}
+
+TEST(LcmLaserScannerTest, DeliversTheWorldServersScan) {
+  ::lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  ASSERT_TRUE(scanner.isOk()) << scanner.status().toString();
+  FakeWorldServer server(&lcm);
+  LcmHandleThread handler(&lcm);
+  server.publishScan(0, kRobot, 2.5f);
+  core::Scan scan;
+  ASSERT_TRUE((*scanner)->next(&scan, kWaitUs).isOk());
+  const deltamap::laser_scan_t expected = deltamap::testing::sampleLaserScan(kRobot, 0);
+  EXPECT_EQ(scan.beam_count, 401);
+  EXPECT_EQ(scan.stamp_us, expected.header.stamp_us);
+  EXPECT_FLOAT_EQ(scan.ranges_m[0], 2.5f);
+  EXPECT_FLOAT_EQ(scan.ranges_m[400], expected.ranges_m[400]);
+  EXPECT_EQ(scan.flags[7], core::kBeamOverflow);
+  EXPECT_DOUBLE_EQ(scan.angle_increment_rad, expected.angle_increment_rad);
+  EXPECT_EQ((*scanner)->stats().scans, 1u);
+}
+
+TEST(LcmLaserScannerTest, TimesOutWhenNothingArrives) {
+  ::lcm::LCM lcm("memq://");
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  ASSERT_TRUE(scanner.isOk());
+  LcmHandleThread handler(&lcm);
+  core::Scan scan;
+  const core::Status s = (*scanner)->next(&scan, 2000);
+  EXPECT_EQ(s.code(), core::StatusCode::kTimeout);
+  EXPECT_EQ((*scanner)->stats().timeouts, 1u);
+  EXPECT_EQ((*scanner)->next(&scan, 0).code(), core::StatusCode::kTimeout);
+}
+
+TEST(LcmLaserScannerTest, CountsAndDropsCorruptForeignAndStaleMessages) {
+  ::lcm::LCM lcm("memq://");
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  ASSERT_TRUE(scanner.isOk());
+  FakeWorldServer server(&lcm);
+  const std::string channel = (*scanner)->channel();
+  auto good = encode(deltamap::testing::sampleLaserScan(kRobot, 5));
+  {
+    LcmHandleThread handler(&lcm);
+    server.publishBytes(channel, std::vector<std::uint8_t>(good.begin(), good.begin() + 100));
+    server.publishBytes(channel, {1, 2, 3});
+    auto negative_count = good;
+    negative_count[54] = 0xff;  // beam_count = -1 (high byte)
+    server.publishBytes(channel, negative_count);
+    server.publishScan(1, kRobot + 1);  // another robot's laser
+    deltamap::laser_scan_t nan_scan = deltamap::testing::sampleLaserScan(kRobot, 2);
+    nan_scan.ranges_m[4] = std::nanf("");  // beam 4 is flagged ok
+    server.publishBytes(channel, encode(nan_scan));
+    server.publishScan(5, kRobot, 1.5f);
+    core::Scan scan;
+    ASSERT_TRUE((*scanner)->next(&scan, kWaitUs).isOk());
+    EXPECT_FLOAT_EQ(scan.ranges_m[0], 1.5f);
+    server.publishScan(5, kRobot, 9.0f);  // duplicate seq: stale
+    server.publishScan(4, kRobot, 9.0f);  // reordered: stale
+    server.publishScan(8, kRobot, 3.5f);  // seq 6 and 7 lost
+    ASSERT_TRUE((*scanner)->next(&scan, kWaitUs).isOk());
+    EXPECT_FLOAT_EQ(scan.ranges_m[0], 3.5f);
+  }
+  const LcmLinkStats link = (*scanner)->linkStats();
+  EXPECT_EQ(link.received, 9u);
+  EXPECT_EQ(link.data_loss, 3u);
+  EXPECT_EQ(link.invalid, 1u);
+  EXPECT_EQ(link.wrong_sender, 1u);
+  EXPECT_EQ(link.stale, 2u);
+  EXPECT_EQ(link.lost, 2u);
+  EXPECT_EQ(link.accepted, 2u);
+  const LaserStats stats = (*scanner)->stats();
+  EXPECT_EQ(stats.crc_errors, 3u);
+  EXPECT_EQ(stats.framing_errors, 4u);
+  EXPECT_EQ(stats.scans, 2u);
+}
+
+TEST(LcmLaserScannerTest, KeepsOnlyTheNewestUnreadScan) {
+  ::lcm::LCM lcm("memq://");
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  ASSERT_TRUE(scanner.isOk());
+  FakeWorldServer server(&lcm);
+  server.publishScan(0, kRobot, 1.0f);
+  server.publishScan(1, kRobot, 2.0f);
+  server.publishScan(2, kRobot, 3.0f);
+  // Dispatch on this thread: the caller may own the handle loop itself.
+  for (int i = 0; i < 3; ++i) ASSERT_GT(lcm.handleTimeout(1000), 0);
+  core::Scan scan;
+  ASSERT_TRUE((*scanner)->next(&scan, 0).isOk());
+  EXPECT_FLOAT_EQ(scan.ranges_m[0], 3.0f);
+  EXPECT_EQ((*scanner)->linkStats().overwritten, 2u);
+  EXPECT_EQ((*scanner)->next(&scan, 0).code(), core::StatusCode::kTimeout);
+}
+
+TEST(LcmMobileBaseTest, DeliversOdometryAndBaseState) {
+  ::lcm::LCM lcm("memq://");
+  auto base = LcmMobileBase::create(&lcm, robotOptions());
+  ASSERT_TRUE(base.isOk()) << base.status().toString();
+  FakeWorldServer server(&lcm);
+  EXPECT_FALSE((*base)->status().connected);
+  LcmHandleThread handler(&lcm);
+  server.publishOdometry(0, 4.5);
+  core::Odometry odometry;
+  ASSERT_TRUE((*base)->next(&odometry, kWaitUs).isOk());
+  const deltamap::odometry_t expected = deltamap::testing::sampleOdometry(kRobot, 0);
+  EXPECT_DOUBLE_EQ(odometry.pose.x_m, 4.5);
+  EXPECT_DOUBLE_EQ(odometry.pose.theta_rad, expected.theta_rad);
+  EXPECT_DOUBLE_EQ(odometry.v_mps, expected.v_mps);
+  EXPECT_EQ(odometry.stamp_us, expected.header.stamp_us);
+  const BaseStatus status = (*base)->status();
+  EXPECT_TRUE(status.connected);
+  EXPECT_TRUE(status.motors_enabled);
+  EXPECT_TRUE(status.right_stall);
+  EXPECT_EQ(status.bumpers, 0x0102);
+  EXPECT_NEAR(status.battery_v, 12.5, 1e-6);
+  EXPECT_EQ((*base)->next(&odometry, 1000).code(), core::StatusCode::kTimeout);
+  EXPECT_FALSE((*base)->status().connected);
+  EXPECT_EQ((*base)->stats().packets, 1u);
+  EXPECT_EQ((*base)->stats().timeouts, 1u);
+}
+
+// Subscribes as the world server would and keeps every checked-decoded command.
+class CommandSink {
+ public:
+  CommandSink(::lcm::LCM* lcm, const std::string& channel)
+      : subscription_(lcm, channel, &CommandSink::onMessage, this) {}
+  std::vector<deltamap::velocity_command_t> commands() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return commands_;
+  }
+  std::uint64_t failures() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return counters_.failures();
+  }
+
+ private:
+  static void onMessage(void* self, const std::uint8_t* data, std::size_t size) {
+    auto* sink = static_cast<CommandSink*>(self);
+    deltamap::velocity_command_t command{};
+    const core::Status s = checkedDecode(data, size, &command);
+    std::lock_guard<std::mutex> lock(sink->mutex_);
+    sink->counters_.count(s);
+    if (s.isOk()) sink->commands_.push_back(command);
+  }
+  std::mutex mutex_;
+  std::vector<deltamap::velocity_command_t> commands_;
+  DecodeCounters counters_;
+  RawSubscription subscription_;
+};
+
+TEST(LcmMobileBaseTest, PublishesCheckedVelocityCommands) {
+  ::lcm::LCM lcm("memq://");
+  LcmHalOptions options = robotOptions();
+  options.command_timeout_ms = 300;
+  auto base = LcmMobileBase::create(&lcm, options);
+  ASSERT_TRUE(base.isOk());
+  EXPECT_EQ((*base)->commandChannel(), "SIM_R3_CMD_VEL");
+  CommandSink sink(&lcm, (*base)->commandChannel());
+  EXPECT_TRUE((*base)->command(0.5, -0.25).isOk());
+  EXPECT_EQ((*base)->command(std::nan(""), 0.0).code(), core::StatusCode::kInvalidArgument);
+  EXPECT_FALSE((*base)->command(50.0, 0.0).isOk());
+  EXPECT_TRUE((*base)->stop().isOk());
+  EXPECT_EQ((*base)->commandsPublished(), 2u);
+  for (int i = 0; i < 2; ++i) ASSERT_GT(lcm.handleTimeout(1000), 0);
+  const auto commands = sink.commands();
+  ASSERT_EQ(commands.size(), 2u);
+  EXPECT_EQ(sink.failures(), 0u);
+  EXPECT_DOUBLE_EQ(commands[0].v_mps, 0.5);
+  EXPECT_DOUBLE_EQ(commands[0].w_radps, -0.25);
+  EXPECT_EQ(commands[0].target_id, kRobot);
+  EXPECT_EQ(commands[0].header.sender_id, kRobot);
+  EXPECT_EQ(commands[0].timeout_ms, 300);
+  EXPECT_TRUE(commands[0].enable_motors);
+  EXPECT_EQ(commands[0].header.seq, 0);
+  EXPECT_EQ(commands[1].header.seq, 1);
+  EXPECT_DOUBLE_EQ(commands[1].v_mps, 0.0);
+  EXPECT_DOUBLE_EQ(commands[1].w_radps, 0.0);
+}
+
+TEST(LcmMobileBaseTest, StampsCommandsWithTheGivenClock) {
+  ::lcm::LCM lcm("memq://");
+  auto clock = LcmClock::create(&lcm, robotOptions());
+  ASSERT_TRUE(clock.isOk());
+  auto base = LcmMobileBase::create(&lcm, robotOptions(), clock->get());
+  ASSERT_TRUE(base.isOk());
+  FakeWorldServer server(&lcm);
+  CommandSink sink(&lcm, (*base)->commandChannel());
+  server.publishClock(0, 7000000);
+  ASSERT_GT(lcm.handleTimeout(1000), 0);
+  ASSERT_TRUE((*base)->command(0.1, 0.0).isOk());
+  ASSERT_GT(lcm.handleTimeout(1000), 0);
+  const auto commands = sink.commands();
+  ASSERT_EQ(commands.size(), 1u);
+  EXPECT_EQ(commands[0].header.stamp_us, 7000000);
+}
+
+TEST(LcmClockTest, FollowsTheWorldServersClockAndNeverGoesBack) {
+  ::lcm::LCM lcm("memq://");
+  auto clock = LcmClock::create(&lcm, robotOptions());
+  ASSERT_TRUE(clock.isOk());
+  EXPECT_EQ((*clock)->now(), 0);
+  EXPECT_FALSE((*clock)->hasTime());
+  FakeWorldServer server(&lcm);
+  LcmHandleThread handler(&lcm);
+  server.publishClock(0, 1000000);
+  ASSERT_TRUE((*clock)->waitForTime(kWaitUs));
+  EXPECT_EQ((*clock)->now(), 1000000);
+  server.publishClock(1, 900000);  // backwards: refused
+  server.publishClock(2, 1500000);
+  (*clock)->sleepUntil(1500000);
+  EXPECT_EQ((*clock)->now(), 1500000);
+  EXPECT_EQ((*clock)->stalls(), 0u);
+  const LcmLinkStats link = (*clock)->linkStats();
+  EXPECT_EQ(link.stale, 1u);
+  EXPECT_EQ(link.accepted, 2u);
+}
+
+TEST(LcmClockTest, SleepUntilWaitsForSimulatedTime) {
+  ::lcm::LCM lcm("memq://");
+  auto clock = LcmClock::create(&lcm, robotOptions());
+  ASSERT_TRUE(clock.isOk());
+  FakeWorldServer server(&lcm);
+  LcmHandleThread handler(&lcm);
+  std::atomic<bool> woke{false};
+  std::thread sleeper([&] {
+    (*clock)->sleepUntil(300000);
+    woke = true;
+  });
+  // Publish in steps; the sleeper may only wake once time reached 300 ms.
+  for (int step = 0; step <= 3; ++step) {
+    EXPECT_FALSE(woke.load()) << "woke before simulated time reached the target";
+    server.publishClock(step, step * 100000);
+    if (step < 3) {
+      // Wait until this step was dispatched before checking the sleeper again.
+      while ((*clock)->now() < step * 100000) std::this_thread::yield();
+    }
+  }
+  sleeper.join();
+  EXPECT_TRUE(woke.load());
+  EXPECT_GE((*clock)->now(), 300000);
+  EXPECT_EQ((*clock)->stalls(), 0u);
+}
+
+TEST(LcmClockTest, SleepUntilGivesUpWhenTheWorldServerIsSilent) {
+  ::lcm::LCM lcm("memq://");
+  LcmHalOptions options = robotOptions();
+  options.clock_stall_us = 20000;
+  auto clock = LcmClock::create(&lcm, options);
+  ASSERT_TRUE(clock.isOk());
+  LcmHandleThread handler(&lcm);
+  (*clock)->sleepUntil(1000000);
+  EXPECT_EQ((*clock)->stalls(), 1u);
+  EXPECT_LT((*clock)->now(), 1000000);
+}
+
+TEST(LcmClockTest, RefusesClockMessagesFromRobots) {
+  ::lcm::LCM lcm("memq://");
+  auto clock = LcmClock::create(&lcm, robotOptions());
+  ASSERT_TRUE(clock.isOk());
+  RawPublisher publisher(&lcm, (*clock)->channel(), 256);
+  deltamap::sim_clock_t forged = deltamap::testing::sampleSimClock(9000000, 0);
+  forged.header.sender_id = 2;
+  ASSERT_TRUE(publisher.publish(forged).isOk());
+  ASSERT_GT(lcm.handleTimeout(1000), 0);
+  EXPECT_FALSE((*clock)->hasTime());
+  EXPECT_EQ((*clock)->linkStats().invalid, 1u);
+}
+
+}  // namespace
+}  // namespace deltamap::hal
