@@ -1,0 +1,13 @@
+deltamap_test(hough_spectrum_test
+  SOURCES hough_spectrum_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge)
+deltamap_test(map_aligner_test
+  SOURCES map_aligner_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge)
+deltamap_test(map_aligner_acceptance_test
+  SOURCES map_aligner_acceptance_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge
+  TIMEOUT 300)

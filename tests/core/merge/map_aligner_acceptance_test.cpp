@@ -1,0 +1,101 @@
+// Acceptance test of issue #5: 200 random trials of aligning a noisy partial Δ-map (rotated up
+// to ±30°, translated up to ±2 m) against a warehouse-like map with no prior.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "core/merge/map_aligner.h"
+#include "tests/core/merge/merge_test_maps.h"
+
+namespace deltamap::core {
+namespace {
+
+using testing::corrupt;
+using testing::makeWarehouse;
+using testing::resample;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRes = 0.05;
+
+TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
+  constexpr int kTrials = 200;
+  MapAligner aligner(MapAlignerOptions{});
+  std::mt19937 rng(20260514);
+  std::uniform_real_distribution<double> angle(-30.0 * kPi / 180.0, 30.0 * kPi / 180.0);
+  std::uniform_real_distribution<double> shift(-2.0, 2.0);
+  int within = 0, accepted = 0, accepted_wrong = 0, refused = 0;
+  double min_correct_walls = 1.0, min_correct_acceptance = 1.0;
+  std::vector<double> walls, ratios;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const int map_side = 240;
+    const TriStateGrid map = makeWarehouse(map_side, map_side, kRes, 1000 + trial);
+    // The Δ-map: 160 x 160 cells centred on the map centre before the true transform.
+    const int side = 160;
+    const double off = 0.5 * (map_side - side) * kRes;
+    const GridGeometry delta_geometry =
+        GridGeometry::create({off + 3.0, off - 1.5, 0.0}, kRes, side, side).value();
+    // Centre of the Δ-map in its own world frame.
+    const double cbx = off + 3.0 + 0.5 * side * kRes, cby = off - 1.5 + 0.5 * side * kRes;
+    const double phi = angle(rng);
+    const double tx = shift(rng), ty = shift(rng);
+    // T_map_delta: the Δ-map centre lands on the map centre + (tx, ty), rotated by phi.
+    const double mcx = 0.5 * map_side * kRes + tx, mcy = 0.5 * map_side * kRes + ty;
+    const Pose2 rot_about_centre = Pose2{mcx, mcy, phi}.compose(Pose2{-cbx, -cby, 0.0});
+    TriStateGrid delta = resample(map, delta_geometry, rot_about_centre);
+    corrupt(&delta, &rng, 0.01);
+
+    Result<AlignmentResult> r = aligner.align(map, delta);
+    ASSERT_TRUE(r.isOk()) << r.status().toString();
+    double ex, ey, gx, gy;
+    r->transform().transformPoint(cbx, cby, &ex, &ey);
+    rot_about_centre.transformPoint(cbx, cby, &gx, &gy);
+    const double trans_err_cells = std::hypot(ex - gx, ey - gy) / kRes;
+    const double rot_err_deg = std::abs(normalizeAngle(r->theta_rad - phi)) * 180.0 / kPi;
+    const bool ok = trans_err_cells <= 1.0 && rot_err_deg <= 1.0;
+    if (ok && r->accepted) ++within;
+    if (ok) {
+      walls.push_back(r->occupied_agreement);
+      if (r->hypotheses.size() > 1) {
+        ratios.push_back(r->hypotheses[1].score / r->hypotheses[0].score);
+      }
+      min_correct_walls = std::min(min_correct_walls, r->occupied_agreement);
+      min_correct_acceptance = std::min(min_correct_acceptance, r->acceptance);
+    }
+    if (r->accepted) {
+      ++accepted;
+      if (!ok) ++accepted_wrong;
+    } else {
+      ++refused;
+    }
+    if (!ok || !r->accepted) {
+      std::printf("trial %d: phi %.2f° t (%.2f, %.2f) -> err %.2f cells %.2f°, acc %.3f, %s\n",
+                  trial, phi * 180 / kPi, tx, ty, trans_err_cells, rot_err_deg, r->acceptance,
+                  r->reason.c_str());
+    }
+    EXPECT_FALSE(r->accepted && !ok)
+        << "trial " << trial << " accepted outside tolerance: " << trans_err_cells << " cells, "
+        << rot_err_deg << "°";
+  }
+  std::printf("within tolerance and accepted: %d/%d, accepted %d (wrong %d), refused %d\n", within,
+              kTrials, accepted, accepted_wrong, refused);
+  std::printf("lowest acceptance / occupied agreement of a correct alignment: %.4f / %.3f\n",
+              min_correct_acceptance, min_correct_walls);
+  std::sort(walls.begin(), walls.end());
+  std::sort(ratios.begin(), ratios.end());
+  for (double q : {0.0, 0.05, 0.5}) {
+    std::printf("walls q%.2f %.3f\n", q, walls[static_cast<int>(q * (walls.size() - 1))]);
+  }
+  for (double q : {0.5, 0.95, 1.0}) {
+    std::printf("ratio q%.2f %.3f\n", q, ratios[static_cast<int>(q * (ratios.size() - 1))]);
+  }
+  EXPECT_GE(within, kTrials * 95 / 100);
+  EXPECT_EQ(accepted_wrong, 0);
+}
+
+}  // namespace
+}  // namespace deltamap::core

@@ -1,0 +1,253 @@
+#include "core/merge/map_aligner.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "tests/core/merge/merge_test_maps.h"
+
+namespace deltamap::core {
+namespace {
+
+using testing::corrupt;
+using testing::kFree;
+using testing::kUnk;
+using testing::makeGrid;
+using testing::makeWarehouse;
+using testing::resample;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRes = 0.05;
+
+// Pose error of an estimated T_first_second at a point of the second frame (metres) and in
+// rotation (rad).
+void poseError(const Pose2& estimate, const Pose2& truth, double px, double py, double* trans_m,
+               double* rot_rad) {
+  double ex, ey, tx, ty;
+  estimate.transformPoint(px, py, &ex, &ey);
+  truth.transformPoint(px, py, &tx, &ty);
+  *trans_m = std::hypot(ex - tx, ey - ty);
+  *rot_rad = std::abs(normalizeAngle(estimate.theta_rad - truth.theta_rad));
+}
+
+// The second grid's centre in its own world frame.
+void centreOf(const TriStateGrid& g, double* x, double* y) {
+  g.geometry.gridToWorld(0.5 * g.geometry.width(), 0.5 * g.geometry.height(), x, y);
+}
+
+struct Case {
+  TriStateGrid map, second;
+  Pose2 truth;  // T_map_second
+};
+
+// A crop of a warehouse seen from another frame: `second` has its own origin (with yaw) and
+// size; truth maps its world frame into the map's.
+Case makeCase(std::uint32_t seed, const Pose2& second_origin, int w, int h, const Pose2& truth,
+              double flip = 0.0) {
+  Case c;
+  c.map = makeWarehouse(260, 220, kRes, seed, Pose2{-3.0, 2.0, 0.0});
+  const GridGeometry g = GridGeometry::create(second_origin, kRes, w, h).value();
+  c.second = resample(c.map, g, truth);
+  c.truth = truth;
+  if (flip > 0.0) {
+    std::mt19937 rng(seed);
+    corrupt(&c.second, &rng, flip);
+  }
+  return c;
+}
+
+void expectAligned(const Case& c, const AlignmentResult& r) {
+  double cx, cy, trans_m, rot_rad;
+  centreOf(c.second, &cx, &cy);
+  poseError(r.transform(), c.truth, cx, cy, &trans_m, &rot_rad);
+  EXPECT_TRUE(r.accepted) << r.reason;
+  EXPECT_LE(trans_m, kRes) << r.reason;
+  EXPECT_LE(rot_rad, kPi / 180.0) << r.reason;
+  EXPECT_GE(r.acceptance, 0.9);
+  EXPECT_FALSE(r.hypotheses.empty());
+  EXPECT_EQ(r.hypotheses.front().x_m, r.x_m);
+}
+
+// T_map_second that puts the second grid's centre at map point (mx, my) rotated by phi.
+Pose2 placeCentre(const GridGeometry& second, double mx, double my, double phi) {
+  double cx, cy;
+  second.gridToWorld(0.5 * second.width(), 0.5 * second.height(), &cx, &cy);
+  return Pose2{mx, my, phi}.compose(Pose2{-cx, -cy, 0.0});
+}
+
+TEST(MapAlignerTest, AlignsCropOfDifferentSizeAndOrigin) {
+  const Pose2 origin{12.0, -7.0, 0.0};
+  const GridGeometry g = GridGeometry::create(origin, kRes, 150, 120).value();
+  const Pose2 truth = placeCentre(g, 3.5, 7.0, 0.35);
+  const Case c = makeCase(7, origin, 150, 120, truth, 0.005);
+  MapAligner aligner(MapAlignerOptions{});
+  const Result<AlignmentResult> r = aligner.align(c.map, c.second);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  expectAligned(c, *r);
+}
+
+TEST(MapAlignerTest, HandlesOriginYawOfTheSecondGrid) {
+  const Pose2 origin{-2.0, 4.0, 0.6};
+  const GridGeometry g = GridGeometry::create(origin, kRes, 140, 140).value();
+  const Pose2 truth = placeCentre(g, 5.0, 8.0, -0.2);
+  const Case c = makeCase(11, origin, 140, 140, truth);
+  MapAligner aligner(MapAlignerOptions{});
+  const Result<AlignmentResult> r = aligner.align(c.map, c.second);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  expectAligned(c, *r);
+}
+
+TEST(MapAlignerTest, ResolvesHalfTurnAmbiguity) {
+  // Spectra over [0, π) see 160° and −20° alike; only the translation search tells them apart.
+  for (const double degrees : {160.0, -145.0, 180.0}) {
+    const GridGeometry g = GridGeometry::create({}, kRes, 150, 150).value();
+    const Pose2 truth = placeCentre(g, 6.0, 5.0, degrees * kPi / 180.0);
+    const Case c = makeCase(23, {}, 150, 150, truth);
+    MapAligner aligner(MapAlignerOptions{});
+    const Result<AlignmentResult> r = aligner.align(c.map, c.second);
+    ASSERT_TRUE(r.isOk()) << r.status().toString();
+    expectAligned(c, *r);
+  }
+}
+
+TEST(MapAlignerTest, AlignsAMapWithItself) {
+  const TriStateGrid map = makeWarehouse(200, 200, kRes, 5);
+  MapAligner aligner(MapAlignerOptions{});
+  const Result<AlignmentResult> r = aligner.align(map, map);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_TRUE(r->accepted) << r->reason;
+  EXPECT_NEAR(r->x_m, 0.0, 0.5 * kRes);
+  EXPECT_NEAR(r->y_m, 0.0, 0.5 * kRes);
+  EXPECT_NEAR(r->theta_rad, 0.0, 0.005);
+  EXPECT_DOUBLE_EQ(r->acceptance, 1.0);
+}
+
+TEST(MapAlignerTest, RefusesMapWithoutOccupiedCells) {
+  const TriStateGrid map = makeWarehouse(120, 120, kRes, 3);
+  const TriStateGrid free_only = makeGrid({}, kRes, 60, 60, kFree);
+  const TriStateGrid unknown_only = makeGrid({}, kRes, 60, 60, kUnk);
+  MapAligner aligner(MapAlignerOptions{});
+  for (const TriStateGrid* g : {&free_only, &unknown_only}) {
+    const Result<AlignmentResult> r1 = aligner.align(map, *g);
+    ASSERT_FALSE(r1.isOk());
+    EXPECT_EQ(r1.status().code(), StatusCode::kFailedPrecondition);
+    const Result<AlignmentResult> r2 = aligner.align(*g, map);
+    ASSERT_FALSE(r2.isOk());
+    EXPECT_EQ(r2.status().code(), StatusCode::kFailedPrecondition);
+  }
+}
+
+TEST(MapAlignerTest, ResolutionMismatchIsAnError) {
+  const TriStateGrid a = makeWarehouse(120, 120, 0.05, 3);
+  const TriStateGrid b = makeWarehouse(120, 120, 0.10, 3);
+  MapAligner aligner(MapAlignerOptions{});
+  const Result<AlignmentResult> r = aligner.align(a, b);
+  ASSERT_FALSE(r.isOk());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("resolution"), std::string::npos);
+}
+
+TEST(MapAlignerTest, MalformedGridAndOptionsAreErrors) {
+  TriStateGrid a = makeWarehouse(120, 120, kRes, 3);
+  TriStateGrid b = a;
+  b.cells.pop_back();
+  MapAligner aligner(MapAlignerOptions{});
+  EXPECT_FALSE(aligner.align(a, b).isOk());
+  MapAlignerOptions bad;
+  bad.min_acceptance = 1.5;
+  EXPECT_FALSE(bad.validate().isOk());
+  EXPECT_FALSE(MapAligner(bad).align(a, a).isOk());
+}
+
+TEST(MapAlignerTest, RefusesUnrelatedMaps) {
+  int accepted = 0;
+  for (std::uint32_t seed = 0; seed < 5; ++seed) {
+    const TriStateGrid a = makeWarehouse(200, 200, kRes, 100 + seed);
+    const TriStateGrid other = makeWarehouse(200, 200, kRes, 900 + seed);
+    const GridGeometry g = GridGeometry::create({}, kRes, 120, 120).value();
+    const TriStateGrid b = resample(other, g, Pose2{2.0, 2.5, 0.3});
+    MapAligner aligner(MapAlignerOptions{});
+    const Result<AlignmentResult> r = aligner.align(a, b);
+    ASSERT_TRUE(r.isOk());
+    if (r->accepted) ++accepted;
+    EXPECT_FALSE(r->reason.empty());
+    std::printf("unrelated %u: acceptance %.4f, occupied agreement %.3f, %s\n", seed, r->acceptance,
+                r->occupied_agreement, r->reason.c_str());
+  }
+  EXPECT_EQ(accepted, 0);
+}
+
+TEST(MapAlignerTest, RefusesBelowTheAcceptanceThreshold) {
+  const GridGeometry g = GridGeometry::create({}, kRes, 150, 150).value();
+  const Case c = makeCase(31, {}, 150, 150, placeCentre(g, 6.0, 5.0, 0.1), 0.08);
+  MapAlignerOptions options;
+  options.min_acceptance = 0.99;
+  const Result<AlignmentResult> r = MapAligner(options).align(c.map, c.second);
+  ASSERT_TRUE(r.isOk());
+  EXPECT_FALSE(r->accepted);
+  EXPECT_LT(r->acceptance, 0.99);
+  EXPECT_NE(r->reason.find("acceptance"), std::string::npos) << r->reason;
+  options.min_acceptance = 0.5;
+  options.min_overlap_cells = 10 * 150 * 150;
+  const Result<AlignmentResult> r2 = MapAligner(options).align(c.map, c.second);
+  ASSERT_TRUE(r2.isOk());
+  EXPECT_FALSE(r2->accepted);
+  EXPECT_NE(r2->reason.find("overlap"), std::string::npos) << r2->reason;
+}
+
+TEST(MapAlignerTest, LocalAlignmentFromAPrior) {
+  const GridGeometry g = GridGeometry::create({}, kRes, 120, 120).value();
+  const Pose2 truth = placeCentre(g, 5.0, 6.0, 0.05);
+  const Case c = makeCase(41, {}, 120, 120, truth, 0.005);
+  AlignmentPrior prior;
+  prior.T_first_second = truth.compose(Pose2{0.3, -0.25, 0.04});
+  prior.search_radius_m = 0.8;
+  prior.search_angle_rad = 0.15;
+  MapAligner aligner(MapAlignerOptions{});
+  const Result<AlignmentResult> r = aligner.alignLocal(c.map, c.second, prior);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  expectAligned(c, *r);
+}
+
+TEST(MapAlignerTest, LocalAlignmentStaysInsideTheSearchRegion) {
+  const GridGeometry g = GridGeometry::create({}, kRes, 120, 120).value();
+  const Pose2 truth = placeCentre(g, 5.0, 6.0, 0.0);
+  const Case c = makeCase(43, {}, 120, 120, truth);
+  AlignmentPrior prior;
+  prior.T_first_second = truth.compose(Pose2{1.5, 0.0, 0.0});  // 1.5 m off
+  prior.search_radius_m = 0.5;
+  prior.search_angle_rad = 0.05;
+  const Result<AlignmentResult> r =
+      MapAligner(MapAlignerOptions{}).alignLocal(c.map, c.second, prior);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  double cx, cy, px, py;
+  centreOf(c.second, &cx, &cy);
+  r->transform().transformPoint(cx, cy, &px, &py);
+  double qx, qy;
+  prior.T_first_second.transformPoint(cx, cy, &qx, &qy);
+  EXPECT_LE(std::hypot(px - qx, py - qy), 0.5 + 1e-6);
+  EXPECT_LE(std::abs(normalizeAngle(r->theta_rad - prior.T_first_second.theta_rad)), 0.05 + 1e-9);
+  EXPECT_FALSE(r->accepted) << r->reason << " walls " << r->occupied_agreement;
+  AlignmentPrior bad = prior;
+  bad.search_radius_m = -1.0;
+  EXPECT_FALSE(MapAligner(MapAlignerOptions{}).alignLocal(c.map, c.second, bad).isOk());
+}
+
+TEST(TransformedAgreementTest, CountsKnownOverlapOnly) {
+  const TriStateGrid map = makeWarehouse(100, 100, kRes, 9);
+  const Result<TransformedAgreement> same = transformedAgreement(map, map, Pose2{});
+  ASSERT_TRUE(same.isOk());
+  std::int64_t known = 0;
+  for (std::uint8_t v : map.cells) known += v != kUnk;
+  EXPECT_EQ(same->agree, known);
+  EXPECT_EQ(same->disagree, 0);
+  const Result<TransformedAgreement> away = transformedAgreement(map, map, Pose2{100.0, 0.0, 0.0});
+  ASSERT_TRUE(away.isOk());
+  EXPECT_EQ(away->agree + away->disagree, 0);
+  EXPECT_EQ(away->index(), 0.0);
+}
+
+}  // namespace
+}  // namespace deltamap::core
