@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "core/common/check.h"
 #include "core/grid/ray_tracer.h"
+#include "core/grid/segment_marker.h"
 
 namespace deltamap::core {
 
@@ -22,64 +24,56 @@ ScanInserter::ScanInserter(const GridGeometry& geometry, const ScanInsertionOpti
     : geometry_(geometry), options_(options) {
   DELTAMAP_CHECK(options_.validate().isOk());
   DELTAMAP_CHECK(geometry_.cellCount() > 0);
-  stride_ = geometry_.width() + 2;
-  // One padding cell on every side, plus 16 bytes so row-chunked scans may read past a row.
-  marks_.assign(static_cast<std::size_t>(stride_) * (geometry_.height() + 2) + 16, 0);
+  // 8 spare bytes so applyMarks may read a whole 8-byte chunk at the end of the last row.
+  marks_.assign(static_cast<std::size_t>(geometry_.cellCount()) + 8, 0);
   clearDirty();
 }
 
 void ScanInserter::clearDirty() { dirty_ = CellWindow{0, 0, 0, 0}; }
 
-bool ScanInserter::traceSegment(double x0, double y0, double x1, double y1,
-                                CellWindow* scan_window) {
-  detail::GridSegment s;
-  s.x0 = x0;
-  s.y0 = y0;
-  s.x1 = x1;
-  s.y1 = y1;
-  if (!detail::clipToGrid(geometry_, &s)) return false;
-  detail::Walk w;
-  w.init(s, 0, 0, geometry_.width() - 1, geometry_.height() - 1);
-  const int ex = w.cx + w.sx * w.rx, ey = w.cy + w.sy * w.ry;
-  scan_window->x0 = std::min({scan_window->x0, w.cx, ex});
-  scan_window->x1 = std::max({scan_window->x1, w.cx + 1, ex + 1});
-  scan_window->y0 = std::min({scan_window->y0, w.cy, ey});
-  scan_window->y1 = std::max({scan_window->y1, w.cy + 1, ey + 1});
-  std::uint8_t* m = marks_.data() + static_cast<std::int64_t>(w.cy + 1) * stride_ + (w.cx + 1);
-  const std::int64_t step_x = w.sx, step_y = static_cast<std::int64_t>(w.sy) * stride_;
-  *m = 1;
-  for (int k = w.rx + w.ry; k > 0; --k) {
-    m += w.advance() ? step_x : step_y;
-    *m = 1;
-  }
-  return true;
-}
-
+template <bool kOccupancy, bool kTimeMap>
 void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, TimeMap* time_map) {
-  const int width = geometry_.width();
-  std::int16_t* occ = grid != nullptr ? grid->mutableData().data() : nullptr;
-  double* stamps = time_map != nullptr ? time_map->mutableStamps() : nullptr;
-  const double g = time_map != nullptr ? time_map->accumulator() : 0.0;
-  std::int16_t lo = 0, hi = 0, hit = 0, miss = 0;
-  if (occ != nullptr) {
+  const std::int64_t width = geometry_.width();
+  std::int16_t* occ = nullptr;
+  std::int16_t lo = 0, hi = 0;
+  std::int16_t delta[4] = {0, 0, 0, 0};  // by mark value: untouched, miss, hit
+  if constexpr (kOccupancy) {
+    occ = grid->mutableData().data();
     lo = grid->options().clamp_min;
     hi = grid->options().clamp_max;
-    hit = grid->options().hit_delta;
-    miss = grid->options().miss_delta;
+    delta[1] = grid->options().miss_delta;
+    delta[2] = grid->options().hit_delta;
   }
-  for (int y = window.y0; y < window.y1; ++y) {
-    std::uint8_t* mrow = marks_.data() + static_cast<std::int64_t>(y + 1) * stride_ + 1;
-    const std::int64_t row = static_cast<std::int64_t>(y) * width;
-    for (int x = window.x0; x < window.x1; ++x) {
-      const std::uint8_t mk = mrow[x];
-      if (mk == 0) continue;
-      mrow[x] = 0;
-      if (occ != nullptr) {
-        const int v = occ[row + x] + (mk == 2 ? hit : miss);
-        occ[row + x] = static_cast<std::int16_t>(std::min<int>(std::max<int>(v, lo), hi));
-      }
-      if (stamps != nullptr) stamps[row + x] = g;
+  double* stamps = nullptr;
+  double g = 0.0;
+  if constexpr (kTimeMap) {
+    stamps = time_map->mutableStamps();
+    g = time_map->accumulator();
+  }
+  std::uint8_t* marks = marks_.data();
+  // Marked cells come in dense runs (near the laser every cell of the sector is crossed), so
+  // the window is scanned in 8-cell chunks; an empty chunk costs one load and a compare.
+  auto applyCell = [&](std::int64_t i) {
+    const std::uint8_t m = marks[i];
+    if (m == 0) return;
+    marks[i] = 0;
+    if constexpr (kOccupancy) {
+      const int v = occ[i] + delta[m];
+      occ[i] = static_cast<std::int16_t>(v < lo ? lo : (v > hi ? hi : v));
     }
+    if constexpr (kTimeMap) stamps[i] = g;
+  };
+  for (int y = window.y0; y < window.y1; ++y) {
+    const std::int64_t row = y * width;
+    std::int64_t i = row + window.x0;
+    const std::int64_t end = row + window.x1;
+    for (; i + 8 <= end; i += 8) {
+      std::uint64_t chunk;
+      std::memcpy(&chunk, marks + i, sizeof(chunk));
+      if (chunk == 0) continue;
+      for (int j = 0; j < 8; ++j) applyCell(i + j);
+    }
+    for (; i < end; ++i) applyCell(i);
   }
 }
 
@@ -110,6 +104,7 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
   const double inv_res = 1.0 / geometry_.resolution();
   const int width = geometry_.width(), height = geometry_.height();
   CellWindow win{width, height, 0, 0};
+  const detail::SegmentMarker marker(width, height, marks_.data());
   hit_count_ = 0;
   for (int i = 0; i < beams; ++i) {
     const std::uint8_t flags = scan.flags[i];
@@ -137,7 +132,15 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
     const double dxg = (cr * beam_cos_[i] - sr * beam_sin_[i]) * range_m * inv_res;
     const double dyg = (sr * beam_cos_[i] + cr * beam_sin_[i]) * range_m * inv_res;
     const double ex = ox + dxg, ey = oy + dyg;
-    if (!traceSegment(ox, oy, ex, ey, &win)) continue;
+    detail::GridSegment seg;
+    seg.x0 = ox;
+    seg.y0 = oy;
+    seg.x1 = ex;
+    seg.y1 = ey;
+    const bool inside = ox >= 0.0 && oy >= 0.0 && ex >= 0.0 && ey >= 0.0 && ox < width &&
+                        oy < height && ex < width && ey < height;
+    if (!inside && !detail::clipToGrid(geometry_, &seg)) continue;
+    marker.mark(seg, &win);
     if (is_hit) {
       const double fx = std::floor(ex), fy = std::floor(ey);
       if (fx >= 0.0 && fy >= 0.0 && fx < width && fy < height) {
@@ -145,12 +148,17 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
       }
     }
   }
-  for (int k = 0; k < hit_count_; ++k) {
-    const CellIndex c = geometry_.fromLinear(hit_cells_[k]);
-    marks_[static_cast<std::int64_t>(c.cy + 1) * stride_ + (c.cx + 1)] = 2;
-  }
+  for (int k = 0; k < hit_count_; ++k) marks_[hit_cells_[k]] = 2;
   if (win.empty()) return;
-  applyMarks(win, grid, time_map);
+  if (grid != nullptr && time_map != nullptr) {
+    applyMarks<true, true>(win, grid, time_map);
+  } else if (grid != nullptr) {
+    applyMarks<true, false>(win, grid, time_map);
+  } else if (time_map != nullptr) {
+    applyMarks<false, true>(win, grid, time_map);
+  } else {
+    applyMarks<false, false>(win, grid, time_map);
+  }
   if (dirty_.empty()) {
     dirty_ = win;
   } else {

@@ -46,17 +46,15 @@ class ScanInserter {
   std::uint64_t skippedBeams() const { return skipped_beams_; }
 
  private:
-  // Marks the cells of one grid-coordinate segment (clipped) as crossed; returns false when
-  // the segment misses the grid. hit_cell receives the end cell when it lies in the grid.
-  bool traceSegment(double x0, double y0, double x1, double y1, CellWindow* scan_window);
+  // Applies the marks of the scan window to the grid / time-map and clears them.
+  template <bool kOccupancy, bool kTimeMap>
   void applyMarks(const CellWindow& window, OccupancyGrid* grid, TimeMap* time_map);
 
   GridGeometry geometry_;
   ScanInsertionOptions options_;
-  // Per cell of a grid padded by one cell on every side (stride width + 2): 0 = untouched in
-  // this scan, 1 = crossed (miss), 2 = hit. Cleared while applying, so no per-scan reset.
+  // Per cell (row-major like the grid): 0 = untouched in this scan, 1 = crossed (miss),
+  // 2 = hit. Cleared while applying, so there is no per-scan reset.
   std::vector<std::uint8_t> marks_;
-  int stride_ = 0;
   std::array<std::int64_t, kMaxBeams> hit_cells_{};  // grid linear indices of this scan's hits
   int hit_count_ = 0;
   // Beam directions in the laser frame, cached for the last scan layout seen.

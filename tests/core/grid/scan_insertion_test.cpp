@@ -12,8 +12,14 @@
 #include <vector>
 
 #include "core/grid/ray_tracer.h"
+#include "core/grid/segment_marker.h"
 
 // Allocation counter for the whole test binary: every global operator new bumps it.
+// GCC pairs the inlined malloc / free of these replacements with new / delete expressions
+// and warns; the pairing is exactly what the replacements implement.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
@@ -174,6 +180,86 @@ TEST(ScanInserterTest, MatchesNaiveReference) { compareWithNaive(0.0, true, 8.0)
 TEST(ScanInserterTest, MatchesNaiveReferenceInRotatedGrid) { compareWithNaive(0.7, true, 5.0); }
 TEST(ScanInserterTest, MatchesNaiveReferenceTimeMapOnly) { compareWithNaive(-2.0, false, 8.0); }
 TEST(ScanInserterTest, MatchesNaiveReferenceWithoutFreeBeams) { compareWithNaive(1.3, true, 0.0); }
+
+// The inserter's fast segment marker against traverseRay's walk: same cell sets and the same
+// bounding box, on dyadic segments (exact corners and edges everywhere) and random ones.
+TEST(ScanInserterTest, SegmentMarkerMatchesTraversal) {
+  const int w = 37, h = 29;
+  auto gr = GridGeometry::create({0.0, 0.0, 0.0}, 1.0, w, h);
+  ASSERT_TRUE(gr.isOk());
+  const GridGeometry& g = *gr;
+  std::vector<std::uint8_t> marks(static_cast<std::size_t>(w * h) + 8, 0);
+  const detail::SegmentMarker marker(w, h, marks.data());
+  std::mt19937 rng(4242);
+  std::uniform_int_distribution<int> q(-3 * 8, (w + 3) * 8);
+  std::uniform_real_distribution<double> u(-3.0, w + 3.0);
+  int corner_cases = 0;
+  for (int iter = 0; iter < 40000; ++iter) {
+    double x0, y0, x1, y1;
+    if (iter % 2 == 0) {  // multiples of 1/8: corners, edges, diagonals
+      x0 = q(rng) / 8.0;
+      y0 = q(rng) / 8.0;
+      const int kind = iter % 8;
+      if (kind == 0) {
+        x1 = x0 + (q(rng) % 17) / 2.0;
+        y1 = y0 + (x1 - x0) * ((iter / 8) % 5 - 2);  // slopes -2..2 through lattice points
+      } else if (kind == 2) {
+        x1 = q(rng) / 8.0;
+        y1 = y0;
+      } else if (kind == 4) {
+        x1 = x0;
+        y1 = q(rng) / 8.0;
+      } else {
+        x1 = q(rng) / 8.0;
+        y1 = q(rng) / 8.0;
+      }
+      // Kept inside the closed grid box: clipping would make the end points inexact, and
+      // then both sides decide near-ties by rounding, each its own way.
+      x0 = std::min(std::max(x0, 0.0), static_cast<double>(w));
+      x1 = std::min(std::max(x1, 0.0), static_cast<double>(w));
+      y0 = std::min(std::max(y0, 0.0), static_cast<double>(h));
+      y1 = std::min(std::max(y1, 0.0), static_cast<double>(h));
+    } else {
+      x0 = u(rng);
+      y0 = u(rng);
+      x1 = u(rng);
+      y1 = u(rng);
+    }
+    std::set<std::int64_t> ref;
+    CellWindow ref_box{w, h, 0, 0};
+    traverseRay(g, x0, y0, x1, y1, [&](int cx, int cy) {
+      ref.insert(g.linear({cx, cy}));
+      ref_box.x0 = std::min(ref_box.x0, cx);
+      ref_box.y0 = std::min(ref_box.y0, cy);
+      ref_box.x1 = std::max(ref_box.x1, cx + 1);
+      ref_box.y1 = std::max(ref_box.y1, cy + 1);
+    });
+    detail::GridSegment seg;
+    seg.x0 = x0;
+    seg.y0 = y0;
+    seg.x1 = x1;
+    seg.y1 = y1;
+    CellWindow box{w, h, 0, 0};
+    if (detail::clipToGrid(g, &seg)) marker.mark(seg, &box);
+    std::set<std::int64_t> got;
+    for (std::size_t i = 0; i < marks.size(); ++i) {
+      if (marks[i] != 0) {
+        ASSERT_LT(i, static_cast<std::size_t>(w * h));
+        got.insert(static_cast<std::int64_t>(i));
+        marks[i] = 0;
+      }
+    }
+    ASSERT_EQ(got, ref) << "segment (" << x0 << ", " << y0 << ") -> (" << x1 << ", " << y1 << ")";
+    if (!ref.empty()) {
+      ASSERT_EQ(box.x0, ref_box.x0);
+      ASSERT_EQ(box.y0, ref_box.y0);
+      ASSERT_EQ(box.x1, ref_box.x1);
+      ASSERT_EQ(box.y1, ref_box.y1);
+    }
+    corner_cases += iter % 8 == 0 && ref.size() > 2;
+  }
+  EXPECT_GT(corner_cases, 2000);
+}
 
 TEST(ScanInserterTest, HitWinsOverMissesAndEachCellUpdatesOncePerScan) {
   const GridGeometry g = geometry();
