@@ -5,7 +5,8 @@
 set(DELTAMAP_LCM_TYPE_NAMES
   header_t map_geometry_t map_tiles_t tile_digest_t tile_request_t pose_t laser_scan_t
   odometry_t velocity_command_t sim_clock_t robot_status_t auction_call_t bid_t award_t
-  award_ack_t goal_t)
+  award_ack_t goal_t
+  CACHE INTERNAL "deltamap LCM types, one lcmtypes/deltamap/<name>.lcm each")
 
 set(DELTAMAP_LCM_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR})
 set(DELTAMAP_LCM_CPP_DIR ${DELTAMAP_LCM_GEN_DIR}/cpp)

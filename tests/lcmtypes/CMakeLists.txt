@@ -34,3 +34,17 @@ if(TARGET deltamap_lcmtypes_jar AND Java_JAVA_EXECUTABLE)
   set_tests_properties(lcmtypes_java_load PROPERTIES
     FIXTURES_REQUIRED lcm_samples LABELS lcmtypes TIMEOUT 120)
 endif()
+
+# tools/lcm-spy under a virtual X server, in a private network namespace (needs root for
+# unshare, as on CI).
+find_program(DELTAMAP_XVFB_RUN xvfb-run)
+find_program(DELTAMAP_UNSHARE unshare)
+if(TARGET deltamap_lcmtypes_jar AND DELTAMAP_XVFB_RUN AND DELTAMAP_UNSHARE)
+  list(LENGTH DELTAMAP_LCM_TYPE_NAMES _lcm_type_count)
+  add_test(NAME lcmtypes_lcm_spy_starts
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_spy_test.sh ${PROJECT_SOURCE_DIR}
+            ${DELTAMAP_LCMTYPES_JAR} ${_lcm_type_count})
+  set_tests_properties(lcmtypes_lcm_spy_starts PROPERTIES LABELS lcmtypes TIMEOUT 120)
+else()
+  message(STATUS "deltamap: xvfb-run or unshare missing: lcm-spy start-up test not registered")
+endif()
