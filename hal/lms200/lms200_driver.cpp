@@ -117,6 +117,10 @@ void Lms200Driver::syncParserStats() {
   stats_.baud = port_->baud();
 }
 
+std::uint64_t Lms200Driver::damagedTelegrams() const {
+  return parser_.counters().crc_errors + parser_.counters().timeouts;
+}
+
 core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t size,
                                     std::uint8_t expected_reply, std::int64_t timeout_us,
                                     int tries) {
@@ -134,7 +138,11 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
     }
     const core::TimestampUs deadline = clock_->now() + timeout_us;
     bool retry = false;
+    bool nak_pending = false;  // a 0x15 ended the last chunk; real only if silence follows
     while (!retry && !stop_requested_.load()) {
+      // A corrupted or truncated telegram while waiting is most likely our reply: ask again
+      // at once instead of waiting for the timeout.
+      const std::uint64_t damaged_before = damagedTelegrams();
       const core::TimestampUs now = clock_->now();
       if (now >= deadline) break;
       const long n =
@@ -147,16 +155,27 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
       const core::TimestampUs t = clock_->now();
       if (n == 0) {
         parser_.expire(t);
+        if (nak_pending) {
+          // The LMS sends a bare NAK and nothing else; stray 0x15 bytes inside a stream are
+          // followed by more data (GearBox ignores them).
+          last = core::dataLoss("lms200: NAK for command " + hexByte(request[4]));
+          retry = true;
+          continue;
+        }
+        if (damagedTelegrams() != damaged_before) {
+          last = core::dataLoss("lms200: truncated reply to command " + hexByte(request[4]));
+          retry = true;
+        }
         continue;
       }
+      bool saw_nak = false;
       std::size_t off = 0;
       while (off < static_cast<std::size_t>(n) && !retry) {
         off += parser_.feed(chunk_ + off, static_cast<std::size_t>(n) - off, t);
         for (auto e = parser_.next(); e != lms200::StreamParser::Event::kNone && !retry;
              e = parser_.next()) {
           if (e == lms200::StreamParser::Event::kNak) {
-            last = core::dataLoss("lms200: NAK for command " + hexByte(request[4]));
-            retry = true;
+            saw_nak = true;
           } else if (e == lms200::StreamParser::Event::kTelegram) {
             const lms200::Telegram& tg = parser_.telegram();
             if (tg.command == expected_reply) {
@@ -176,6 +195,11 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
             }
           }
         }
+      }
+      nak_pending = saw_nak && chunk_[n - 1] == lms200::kNak && parser_.pendingBytes() == 0;
+      if (!retry && damagedTelegrams() != damaged_before) {
+        last = core::dataLoss("lms200: corrupted reply to command " + hexByte(request[4]));
+        retry = true;
       }
     }
     if (!retry) {
@@ -216,7 +240,9 @@ core::Status Lms200Driver::detectBaud() {
     if (!port_->setBaud(baud).isOk()) continue;  // the adapter cannot do this rate
     sleepFor(options_.baud_settle_us);
     // 0x20 0x25 is harmless and stops a running stream (Player's probe).
-    core::Status status = simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, 1);
+    // Two tries at the configured rate: a stream in flight can spoil the first reply.
+    const int tries = baud == options_.baud ? 2 : 1;
+    core::Status status = simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, tries);
     if (status.isOk()) {
       std::lock_guard<std::mutex> lock(mutex_);
       stats_.detected_baud = baud;
@@ -228,18 +254,23 @@ core::Status Lms200Driver::detectBaud() {
 }
 
 core::Status Lms200Driver::switchBaud(int baud) {
-  core::Status status =
-      simpleMode(lms200::baudModeCode(baud), options_.mode_timeout_us, options_.tries);
-  if (!status.isOk()) return status;
-  status = port_->setBaud(baud);
-  if (!status.isOk()) return status;
-  sleepFor(options_.baud_settle_us);
-  status = simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, options_.tries);
-  if (!status.isOk()) {
-    return unavailable("lms200: no answer after switching to " + std::to_string(baud) +
-                       " baud: " + status.message());
+  const int old_baud = port_->baud();
+  core::Status status;
+  for (int attempt = 0; attempt < options_.tries && !stop_requested_.load(); ++attempt) {
+    // The LMS answers at the old rate and then switches; if the answer was lost it may have
+    // switched anyway, so every attempt ends with a probe at the new rate.
+    status = simpleMode(lms200::baudModeCode(baud), options_.mode_timeout_us, 1);
+    if (status.code() == core::StatusCode::kUnavailable) return status;
+    core::Status set = port_->setBaud(baud);
+    if (!set.isOk()) return set;
+    sleepFor(options_.baud_settle_us);
+    status = simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, options_.tries);
+    if (status.isOk()) return status;
+    port_->setBaud(old_baud);
+    sleepFor(options_.baud_settle_us);
   }
-  return status;
+  return unavailable("lms200: no answer after switching to " + std::to_string(baud) +
+                     " baud: " + status.message());
 }
 
 core::Status Lms200Driver::initialise() {

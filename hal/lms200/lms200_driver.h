@@ -115,6 +115,7 @@ class Lms200Driver final : public LaserScanner {
   // reply_copy_ and described by reply_.
   core::Status transact(const std::uint8_t* request, std::size_t size, std::uint8_t expected_reply,
                         std::int64_t timeout_us, int tries);
+  std::uint64_t damagedTelegrams() const;
   core::Status simpleMode(std::uint8_t mode, std::int64_t timeout_us, int tries);
   void readerLoop();
   void handleStreamTelegram(const lms200::Telegram& telegram);
