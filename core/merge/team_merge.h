@@ -15,13 +15,20 @@ struct MergeCell {
   double time_value = 0.0;
 };
 
+// Time values closer than this relative difference are a tie (TimeMap stores values as
+// log-stamps, so a value set and read back differs from the original in the last bits).
+constexpr double kTeamMergeTimeTie = 1e-9;
+
 // Paper §3.1 (mergeMap / updateTimeMap): the peer's cell wins where T'(i,j) > T(i,j). Where
-// T' == T the larger log-odds wins (our addition), which makes the rule a lattice join on
-// (time value, log-odds): commutative, associative and idempotent, so resending is safe.
+// T' == T (within kTeamMergeTimeTie) the larger log-odds wins (our addition), which makes the
+// rule a join on (time value, log-odds): commutative, associative and idempotent, so resending
+// and reordering peer messages is safe.
 inline MergeCell teamMergeCell(const MergeCell& own, const MergeCell& peer) {
-  if (peer.time_value > own.time_value) return peer;
-  if (peer.time_value == own.time_value && peer.log_odds > own.log_odds) return peer;
-  return own;
+  const double larger = peer.time_value > own.time_value ? peer.time_value : own.time_value;
+  const double gap = peer.time_value - own.time_value;
+  if (gap > kTeamMergeTimeTie * larger) return peer;
+  if (-gap > kTeamMergeTimeTie * larger) return own;
+  return peer.log_odds > own.log_odds ? peer : own;
 }
 
 // A peer's map tile: a window of cells, row-major within the window. Exactly one of

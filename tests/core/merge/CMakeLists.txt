@@ -11,3 +11,11 @@ deltamap_test(map_aligner_acceptance_test
   DEPS deltamap_core_merge
   LABELS core merge
   TIMEOUT 300)
+deltamap_test(delta_merge_test
+  SOURCES delta_merge_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge)
+deltamap_test(team_merge_test
+  SOURCES team_merge_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge)
