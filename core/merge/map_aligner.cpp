@@ -503,69 +503,134 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     }
   }
 
-  // FFT of the field, padded so the correlation is linear (no wrap-around).
+  // Translation search. A small local search region correlates directly over the shifts
+  // (bounded work); otherwise by FFT over the whole region.
+  std::vector<Candidate> candidates;
   const int side = static_cast<int>(std::ceil(2.0 * half_diagonal_b)) + 2;
   const int pw = cv::getOptimalDFTSize(wr + side - 1);
   const int ph = cv::getOptimalDFTSize(hr + side - 1);
-  cv::Mat padded_a = cv::Mat::zeros(ph, pw, CV_32F);
-  sc.field.copyTo(padded_a(cv::Rect(0, 0, wr, hr)));
-  cv::Mat spectrum_field;
-  cv::dft(padded_a, spectrum_field, 0, hr);
-
-  std::vector<Candidate> candidates;
-  cv::Mat canvas, padded_b, spectrum_canvas, product, correlation;
-  padded_b = cv::Mat::zeros(ph, pw, CV_32F);
-  const double cc_side = 0.5 * side;
-  // Local mode: shifts that move the second map's centre beyond the search radius are masked.
-  cv::Mat search_mask;
-  if (sc.local) {
-    search_mask = cv::Mat::zeros(ph, pw, CV_8U);
-    for (int row = 0; row < ph; ++row) {
-      const int dy = row < hr ? row : row - ph;
-      const double my = cc_side + dy + sc.region_a.y0;
-      for (int col = 0; col < pw; ++col) {
-        const int dx = col < wr ? col : col - pw;
-        const double mx = cc_side + dx + sc.region_a.x0;
-        if (std::hypot(mx - sc.prior.mx, my - sc.prior.my) > sc.radius_cells) {
-          search_mask.at<std::uint8_t>(row, col) = 255;
+  const int reach = static_cast<int>(std::ceil(sc.radius_cells));
+  const double direct_cost =
+      static_cast<double>(sc.occupied_b.size()) * (2 * reach + 1) * (2 * reach + 1);
+  const double fft_cost = 4.0 * pw * ph * std::log2(static_cast<double>(pw) * ph);
+  if (sc.local && direct_cost < fft_cost) {
+    const int n = 2 * reach + 1;
+    cv::Mat correlation(n, n, CV_32F);
+    std::vector<cv::Point> pixels(sc.occupied_b.size());
+    for (const auto& [psi, corr] : rotations) {
+      const double c = std::cos(psi), s = std::sin(psi);
+      for (std::size_t i = 0; i < pixels.size(); ++i) {
+        const cv::Point2f& p = sc.occupied_b[i];
+        pixels[i] = {
+            static_cast<int>(std::floor(c * p.x - s * p.y + sc.prior.mx - sc.region_a.x0)),
+            static_cast<int>(std::floor(s * p.x + c * p.y + sc.prior.my - sc.region_a.y0))};
+      }
+      correlation.setTo(0.0f);
+      for (const cv::Point& px : pixels) {
+        const int dx_lo = std::max(-reach, -px.x), dx_hi = std::min(reach, wr - 1 - px.x);
+        if (dx_lo > dx_hi) continue;
+        for (int dy = -reach; dy <= reach; ++dy) {
+          const int row = px.y + dy;
+          if (row < 0 || row >= hr) continue;
+          const float* f = sc.field.ptr<float>(row) + px.x;
+          float* out = correlation.ptr<float>(dy + reach) + reach;
+          for (int dx = dx_lo; dx <= dx_hi; ++dx) out[dx] += f[dx];
+        }
+      }
+      for (int dy = -reach; dy <= reach; ++dy) {
+        for (int dx = -reach; dx <= reach; ++dx) {
+          if (std::hypot(dx, dy) > sc.radius_cells) {
+            correlation.at<float>(dy + reach, dx + reach) = -std::numeric_limits<float>::max();
+          }
+        }
+      }
+      auto at = [&](int dx, int dy) {
+        if (std::abs(dx) > reach || std::abs(dy) > reach) return -std::numeric_limits<float>::max();
+        return correlation.at<float>(dy + reach, dx + reach);
+      };
+      for (int k = 0; k < opt.translation_peaks; ++k) {
+        double best_value = 0.0;
+        cv::Point best_at;
+        cv::minMaxLoc(correlation, nullptr, &best_value, nullptr, &best_at);
+        if (!(best_value > 0.0)) break;
+        const int dx = best_at.x - reach, dy = best_at.y - reach;
+        const float best = static_cast<float>(best_value);
+        Candidate cand;
+        cand.t.psi = psi;
+        cand.t.mx = sc.prior.mx + dx + parabolicOffset(at(dx - 1, dy), best, at(dx + 1, dy));
+        cand.t.my = sc.prior.my + dy + parabolicOffset(at(dx, dy - 1), best, at(dx, dy + 1));
+        cand.spectrum_correlation = corr;
+        candidates.push_back(cand);
+        for (int sy = std::max(-reach, dy - 3); sy <= std::min(reach, dy + 3); ++sy) {
+          for (int sx = std::max(-reach, dx - 3); sx <= std::min(reach, dx + 3); ++sx) {
+            correlation.at<float>(sy + reach, sx + reach) = -std::numeric_limits<float>::max();
+          }
         }
       }
     }
-  }
-  for (const auto& [psi, corr] : rotations) {
-    renderRotated(sc, psi, side, &canvas);
-    padded_b.setTo(0.0f);
-    canvas.copyTo(padded_b(cv::Rect(0, 0, side, side)));
-    cv::dft(padded_b, spectrum_canvas, 0, side);
-    cv::mulSpectrums(spectrum_field, spectrum_canvas, product, 0, /*conjB=*/true);
-    cv::idft(product, correlation, cv::DFT_REAL_OUTPUT);
-    // Shift d in [-(side-1), wr-1] × [-(side-1), hr-1] lives at (d mod pw, d mod ph).
-    auto at = [&](int dx, int dy) { return correlation.at<float>((dy + ph) % ph, (dx + pw) % pw); };
-    auto centreOf = [&](double dx, double dy, double* mx, double* my) {
-      *mx = cc_side + dx + sc.region_a.x0;
-      *my = cc_side + dy + sc.region_a.y0;
-    };
-    // Pixels outside the search region (local mode) are masked once, below.
-    if (!search_mask.empty()) correlation.setTo(-std::numeric_limits<float>::max(), search_mask);
-    for (int k = 0; k < opt.translation_peaks; ++k) {
-      double best_value = 0.0;
-      cv::Point best_at;
-      cv::minMaxLoc(correlation, nullptr, &best_value, nullptr, &best_at);
-      if (!(best_value > 0.0)) break;
-      const int dx = best_at.x < wr ? best_at.x : best_at.x - pw;
-      const int dy = best_at.y < hr ? best_at.y : best_at.y - ph;
-      const float best = static_cast<float>(best_value);
-      const double ox = parabolicOffset(at(dx - 1, dy), best, at(dx + 1, dy));
-      const double oy = parabolicOffset(at(dx, dy - 1), best, at(dx, dy + 1));
-      Candidate cand;
-      cand.t.psi = psi;
-      centreOf(dx + ox, dy + oy, &cand.t.mx, &cand.t.my);
-      cand.spectrum_correlation = corr;
-      candidates.push_back(cand);
-      for (int sy = -3; sy <= 3; ++sy) {
-        for (int sx = -3; sx <= 3; ++sx) {
-          correlation.at<float>((dy + sy + 2 * ph) % ph, (dx + sx + 2 * pw) % pw) =
-              -std::numeric_limits<float>::max();
+  } else {
+    // FFT of the field, padded so the correlation is linear (no wrap-around).
+    cv::Mat padded_a = cv::Mat::zeros(ph, pw, CV_32F);
+    sc.field.copyTo(padded_a(cv::Rect(0, 0, wr, hr)));
+    cv::Mat spectrum_field;
+    cv::dft(padded_a, spectrum_field, 0, hr);
+
+    cv::Mat canvas, padded_b, spectrum_canvas, product, correlation;
+    padded_b = cv::Mat::zeros(ph, pw, CV_32F);
+    const double cc_side = 0.5 * side;
+    // Local mode: shifts that move the second map's centre beyond the search radius are masked.
+    cv::Mat search_mask;
+    if (sc.local) {
+      search_mask = cv::Mat::zeros(ph, pw, CV_8U);
+      for (int row = 0; row < ph; ++row) {
+        const int dy = row < hr ? row : row - ph;
+        const double my = cc_side + dy + sc.region_a.y0;
+        for (int col = 0; col < pw; ++col) {
+          const int dx = col < wr ? col : col - pw;
+          const double mx = cc_side + dx + sc.region_a.x0;
+          if (std::hypot(mx - sc.prior.mx, my - sc.prior.my) > sc.radius_cells) {
+            search_mask.at<std::uint8_t>(row, col) = 255;
+          }
+        }
+      }
+    }
+    for (const auto& [psi, corr] : rotations) {
+      renderRotated(sc, psi, side, &canvas);
+      padded_b.setTo(0.0f);
+      canvas.copyTo(padded_b(cv::Rect(0, 0, side, side)));
+      cv::dft(padded_b, spectrum_canvas, 0, side);
+      cv::mulSpectrums(spectrum_field, spectrum_canvas, product, 0, /*conjB=*/true);
+      cv::idft(product, correlation, cv::DFT_REAL_OUTPUT);
+      // Shift d in [-(side-1), wr-1] × [-(side-1), hr-1] lives at (d mod pw, d mod ph).
+      auto at = [&](int dx, int dy) {
+        return correlation.at<float>((dy + ph) % ph, (dx + pw) % pw);
+      };
+      auto centreOf = [&](double dx, double dy, double* mx, double* my) {
+        *mx = cc_side + dx + sc.region_a.x0;
+        *my = cc_side + dy + sc.region_a.y0;
+      };
+      // Pixels outside the search region (local mode) are masked once, below.
+      if (!search_mask.empty()) correlation.setTo(-std::numeric_limits<float>::max(), search_mask);
+      for (int k = 0; k < opt.translation_peaks; ++k) {
+        double best_value = 0.0;
+        cv::Point best_at;
+        cv::minMaxLoc(correlation, nullptr, &best_value, nullptr, &best_at);
+        if (!(best_value > 0.0)) break;
+        const int dx = best_at.x < wr ? best_at.x : best_at.x - pw;
+        const int dy = best_at.y < hr ? best_at.y : best_at.y - ph;
+        const float best = static_cast<float>(best_value);
+        const double ox = parabolicOffset(at(dx - 1, dy), best, at(dx + 1, dy));
+        const double oy = parabolicOffset(at(dx, dy - 1), best, at(dx, dy + 1));
+        Candidate cand;
+        cand.t.psi = psi;
+        centreOf(dx + ox, dy + oy, &cand.t.mx, &cand.t.my);
+        cand.spectrum_correlation = corr;
+        candidates.push_back(cand);
+        for (int sy = -3; sy <= 3; ++sy) {
+          for (int sx = -3; sx <= 3; ++sx) {
+            correlation.at<float>((dy + sy + 2 * ph) % ph, (dx + sx + 2 * pw) % pw) =
+                -std::numeric_limits<float>::max();
+          }
         }
       }
     }
