@@ -125,23 +125,26 @@ inline void simulateScan(const std::vector<Box>& boxes, const Pose2& T_world_las
   }
 }
 
-// Odometry error model: per step, relative noise on the travelled distance, heading noise
-// proportional to distance and rotation, and a systematic heading drift (wheel-base error).
+// Odometry error model: random walks (σ grows with the square root of the distance travelled)
+// on distance, lateral slip and heading, heading noise on turns, and a systematic heading drift
+// (wheel-base error) and scale error (wheel-radius error).
 struct OdometryNoise {
-  double translation_sigma_fraction = 0.02;  // σ of distance error per metre travelled
-  double lateral_sigma_fraction = 0.01;
-  double rotation_sigma_per_m = 0.01;     // rad per metre travelled
-  double rotation_sigma_fraction = 0.02;  // of the turned angle
-  double rotation_bias_per_m = 0.005;     // rad per metre (systematic drift)
+  double translation_sigma_per_sqrt_m = 0.02;  // m per √m
+  double lateral_sigma_per_sqrt_m = 0.01;      // m per √m
+  double rotation_sigma_per_sqrt_m = 0.02;     // rad per √m
+  double rotation_sigma_fraction = 0.03;       // of the turned angle
+  double rotation_bias_per_m = 0.01;           // rad per metre (0.6°/m)
+  double scale_bias = 0.01;                    // odometry reads 1 % long
 };
 
 inline Pose2 noisyDelta(const Pose2& delta, const OdometryNoise& n, std::mt19937* rng) {
   std::normal_distribution<double> g(0.0, 1.0);
   const double d = std::hypot(delta.x_m, delta.y_m);
+  const double sd = std::sqrt(d);
   Pose2 out = delta;
-  out.x_m += n.translation_sigma_fraction * d * g(*rng);
-  out.y_m += n.lateral_sigma_fraction * d * g(*rng);
-  out.theta_rad += n.rotation_sigma_per_m * d * g(*rng) +
+  out.x_m = delta.x_m * (1.0 + n.scale_bias) + n.translation_sigma_per_sqrt_m * sd * g(*rng);
+  out.y_m = delta.y_m * (1.0 + n.scale_bias) + n.lateral_sigma_per_sqrt_m * sd * g(*rng);
+  out.theta_rad += n.rotation_sigma_per_sqrt_m * sd * g(*rng) +
                    n.rotation_sigma_fraction * std::abs(delta.theta_rad) * g(*rng) +
                    n.rotation_bias_per_m * d;
   return out;

@@ -1,0 +1,89 @@
+#include "core/alignment/delta_map_renderer.h"
+
+#include "core/common/check.h"
+
+namespace deltamap::core {
+namespace {
+
+TimeMapOptions observedMaskOptions() {
+  TimeMapOptions o;
+  o.initial_value = 0.0;
+  return o;
+}
+
+}  // namespace
+
+Status DeltaMapRendererOptions::validate() const {
+  Status s = insertion.validate();
+  if (!s) return s;
+  return occupancy.validate();
+}
+
+DeltaMapRenderer::DeltaMapRenderer(const GridGeometry& map_geometry,
+                                   const DeltaMapRendererOptions& options)
+    : geometry_(map_geometry),
+      options_(options),
+      delta_map_(map_geometry, options.occupancy),
+      observed_(map_geometry, observedMaskOptions()),
+      inserter_(map_geometry, options.insertion) {
+  DELTAMAP_CHECK(options_.validate().isOk());
+}
+
+void DeltaMapRenderer::clearWindow() {
+  for (int cy = window_.y0; cy < window_.y1; ++cy) {
+    for (int cx = window_.x0; cx < window_.x1; ++cx) {
+      const std::int64_t i = geometry_.linear({cx, cy});
+      delta_map_.setLogOdds(i, 0);
+      observed_.setValue(i, 0.0);
+    }
+  }
+  window_ = CellWindow{0, 0, 0, 0};
+  inserter_.clearDirty();
+}
+
+void DeltaMapRenderer::insert(const Pose2& T_map_robot, const Pose2& T_robot_laser,
+                              const Scan& scan) {
+  inserter_.insert(T_map_robot.compose(T_robot_laser), scan, &delta_map_, &observed_);
+}
+
+void DeltaMapRenderer::render(const ScanGraphAligner& aligner) {
+  clearWindow();
+  for (int i = 0; i < aligner.size(); ++i) {
+    insert(aligner.alignedPose(i), aligner.options().T_robot_laser, aligner.scan(i));
+  }
+  window_ = inserter_.dirtyWindow();
+}
+
+void DeltaMapRenderer::render(const Pose2* T_map_robot, const Scan* scans, int count,
+                              const Pose2& T_robot_laser) {
+  clearWindow();
+  for (int i = 0; i < count; ++i) insert(T_map_robot[i], T_robot_laser, scans[i]);
+  window_ = inserter_.dirtyWindow();
+}
+
+void DeltaMapRenderer::toTriState(TriStateGrid* out) const {
+  out->geometry = geometry_;
+  if (out->cells.size() != static_cast<std::size_t>(geometry_.cellCount())) {
+    out->cells.resize(static_cast<std::size_t>(geometry_.cellCount()));
+  }
+  std::fill(out->cells.begin(), out->cells.end(), static_cast<std::uint8_t>(CellState::kUnknown));
+  for (int cy = window_.y0; cy < window_.y1; ++cy) {
+    for (int cx = window_.x0; cx < window_.x1; ++cx) {
+      const std::int64_t i = geometry_.linear({cx, cy});
+      if (observed(i))
+        out->cells[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(delta_map_.state(i));
+    }
+  }
+}
+
+std::int64_t DeltaMapRenderer::observedCellCount() const {
+  std::int64_t n = 0;
+  for (int cy = window_.y0; cy < window_.y1; ++cy) {
+    for (int cx = window_.x0; cx < window_.x1; ++cx) {
+      if (observed(geometry_.linear({cx, cy}))) ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace deltamap::core

@@ -1,0 +1,388 @@
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
+
+#include "core/alignment/delta_map_renderer.h"
+#include "core/alignment/point_to_line_icp.h"
+#include "core/alignment/scan_graph_aligner.h"
+#include "core/grid/acceptance_index.h"
+#include "tests/core/matching/alloc_counter.h"
+#include "tests/core/matching/synthetic_warehouse.h"
+
+namespace deltamap::core {
+namespace {
+
+using testing::Box;
+
+Scan scanAt(const std::vector<Box>& boxes, const Pose2& T_world_laser, std::mt19937* rng) {
+  Scan scan;
+  testing::simulateScan(boxes, T_world_laser, testing::LaserModel(), rng, &scan);
+  return scan;
+}
+
+double translationError(const Pose2& a, const Pose2& b) {
+  return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+}
+
+// The warehouse after goods were moved: pallets along the south wall of the south corridor.
+std::vector<Box> changedWarehouse() {
+  std::vector<Box> boxes = testing::warehouseBoxes();
+  boxes.push_back({8.0, 0.2, 9.2, 1.2});
+  boxes.push_back({10.5, 0.2, 11.7, 1.0});
+  boxes.push_back({13.0, 3.9, 14.2, 5.0});  // against the block's south face
+  return boxes;
+}
+
+// A store of `count` scans along the south corridor and round the corner northwards, every
+// third pose of a 5 cm trajectory, with noisy odometry accumulated over the fine steps.
+struct Episode {
+  std::vector<Pose2> truth, odometry;
+  std::vector<Scan> scans;
+};
+
+Episode makeEpisode(const std::vector<Box>& world, int count, unsigned seed,
+                    const Pose2& T_robot_laser = Pose2{}) {
+  std::vector<Pose2> fine;
+  for (double x = 3.0; x < 17.5 - 1e-9; x += 0.05) fine.push_back({x, 2.5, 0.0});
+  for (int k = 0; k <= 9; ++k) fine.push_back({17.5, 2.5, k * M_PI / 18.0});
+  for (double y = 2.55; y < 12.0; y += 0.05) fine.push_back({17.5, y, M_PI / 2});
+  std::mt19937 rng(seed);
+  Episode e;
+  Pose2 odom{100.0, -50.0, 2.0};
+  for (std::size_t k = 0; k < fine.size() && static_cast<int>(e.truth.size()) < count; ++k) {
+    if (k > 0) {
+      odom = odom.compose(
+          testing::noisyDelta(fine[k - 1].between(fine[k]), testing::OdometryNoise(), &rng));
+    }
+    if (k % 3 != 0) continue;
+    e.truth.push_back(fine[k]);
+    e.odometry.push_back(odom);
+    e.scans.push_back(scanAt(world, fine[k].compose(T_robot_laser), &rng));
+  }
+  return e;
+}
+
+// RMS position error after removing the gauge: the best rigid 2-D transform (Procrustes)
+// from the estimate onto the truth is applied first.
+double gaugeFreeRmsError(const std::vector<Pose2>& estimate, const std::vector<Pose2>& truth) {
+  const std::size_t n = estimate.size();
+  double mex = 0, mey = 0, mtx = 0, mty = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mex += estimate[i].x_m;
+    mey += estimate[i].y_m;
+    mtx += truth[i].x_m;
+    mty += truth[i].y_m;
+  }
+  mex /= n;
+  mey /= n;
+  mtx /= n;
+  mty /= n;
+  double sc = 0, ss = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ex = estimate[i].x_m - mex, ey = estimate[i].y_m - mey;
+    const double tx = truth[i].x_m - mtx, ty = truth[i].y_m - mty;
+    sc += ex * tx + ey * ty;
+    ss += ex * ty - ey * tx;
+  }
+  const double th = std::atan2(ss, sc), c = std::cos(th), s = std::sin(th);
+  double sum = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ex = estimate[i].x_m - mex, ey = estimate[i].y_m - mey;
+    const double x = c * ex - s * ey + mtx, y = s * ex + c * ey + mty;
+    sum += (x - truth[i].x_m) * (x - truth[i].x_m) + (y - truth[i].y_m) * (y - truth[i].y_m);
+  }
+  return std::sqrt(sum / n);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(PointToLineIcpTest, OptionsValidate) {
+  IcpOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.final_correspondence_distance_m = 1.0;  // above the initial gate
+  EXPECT_FALSE(o.validate().isOk());
+  o = IcpOptions();
+  o.min_overlap = 1.5;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+TEST(PointToLineIcpTest, NormalsAreWallNormals) {
+  std::mt19937 rng(1);
+  const Scan scan = scanAt(testing::warehouseBoxes(), Pose2{2.5, 10.0, M_PI / 2}, &rng);
+  OrientedPoints p;
+  p.fromScan(scan, Pose2{}, 1, 0.25);
+  int checked = 0;
+  for (int i = 0; i < p.count; ++i) {
+    // Endpoints on the west wall (x = 0.2) or the block's west face (x = 5): normal ±x.
+    const double wx = 2.5 - p.y_m[static_cast<std::size_t>(i)];  // robot faces +y
+    if (!p.has_normal[static_cast<std::size_t>(i)]) continue;
+    if (std::abs(wx - 0.2) < 0.05 || std::abs(wx - 5.0) < 0.05) {
+      EXPECT_GT(std::abs(p.ny[static_cast<std::size_t>(i)]), 0.98) << i;  // robot y = world -x
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(PointToLineIcpTest, RecoversRelativePoseAndGatesNonOverlappingScans) {
+  std::mt19937 rng(2);
+  const std::vector<Box> world = testing::warehouseBoxes();
+  const Pose2 a{6.0, 2.5, 0.05}, b{6.6, 2.6, 0.12};
+  OrientedPoints pa, pb;
+  pa.fromScan(scanAt(world, a, &rng), Pose2{}, 1, 0.25);
+  pb.fromScan(scanAt(world, b, &rng), Pose2{}, 2, 0.25);
+  PointToLineIcp icp{IcpOptions()};
+  icp.setReference(pa);
+  const Pose2 truth = a.between(b);
+  const Pose2 guess{truth.x_m + 0.15, truth.y_m - 0.1, truth.theta_rad + 0.04};
+  const IcpResult r = icp.match(pb, guess);
+  EXPECT_TRUE(r.accepted);
+  EXPECT_LT(translationError(r.T_reference_query, truth), 0.01);
+  EXPECT_LT(std::abs(normalizeAngle(r.T_reference_query.theta_rad - truth.theta_rad)), 0.003);
+  EXPECT_GT(r.overlap, 0.7);
+  EXPECT_LT(r.rms_m, 0.02);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(r.information);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+
+  // A scan taken elsewhere (north-east corridor) does not pass the gate.
+  OrientedPoints far;
+  far.fromScan(scanAt(world, Pose2{27.0, 32.0, 2.0}, &rng), Pose2{}, 2, 0.25);
+  const IcpResult bad = icp.match(far, guess);
+  EXPECT_FALSE(bad.accepted);
+}
+
+TEST(ScanGraphAlignerTest, RelativePoseJacobianMatchesNumericDifferentiation) {
+  Eigen::Matrix3d L;
+  L << 10.0, 1.0, 0.5, 0.0, 8.0, -0.3, 0.0, 0.0, 20.0;
+  std::unique_ptr<ceres::CostFunction> cost(
+      createRelativePoseCostFunction(Pose2{0.4, -0.1, 3.0}, L));
+  ASSERT_EQ(cost->num_residuals(), 3);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    double a[3] = {u(rng), u(rng), u(rng)};
+    double b[3] = {u(rng), u(rng), a[2] + 3.0 + 0.2 * u(rng)};  // near the ±π seam
+    double ja[9], jb[9], r[3];
+    double* jac[] = {ja, jb};
+    const double* params[] = {a, b};
+    ASSERT_TRUE(cost->Evaluate(params, r, jac));
+    for (int block = 0; block < 2; ++block) {
+      for (int k = 0; k < 3; ++k) {
+        double* x = block == 0 ? a : b;
+        const double h = 1e-6, saved = x[k];
+        double rp[3], rm[3];
+        x[k] = saved + h;
+        cost->Evaluate(params, rp, nullptr);
+        x[k] = saved - h;
+        cost->Evaluate(params, rm, nullptr);
+        x[k] = saved;
+        for (int row = 0; row < 3; ++row) {
+          const double numeric = (rp[row] - rm[row]) / (2 * h);
+          const double analytic = (block == 0 ? ja : jb)[row * 3 + k];
+          EXPECT_NEAR(analytic, numeric, 1e-5 * (1.0 + std::abs(numeric)));
+        }
+      }
+    }
+    // The angle residual stays wrapped.
+    EXPECT_LE(std::abs(r[2]), 20.0 * M_PI + 1e-9);
+  }
+  // At the measurement the residual is zero, also across the seam.
+  const Pose2 pa{1.0, 2.0, 2.9};
+  const Pose2 pb = pa.compose(Pose2{0.4, -0.1, 3.0});
+  const double a[3] = {pa.x_m, pa.y_m, pa.theta_rad}, b[3] = {pb.x_m, pb.y_m, pb.theta_rad};
+  const double* params[] = {a, b};
+  double r[3];
+  cost->Evaluate(params, r, nullptr);
+  EXPECT_LT(std::hypot(r[0], std::hypot(r[1], r[2])), 1e-9);
+}
+
+TEST(ScanGraphAlignerTest, OptionsValidateAndCapacity) {
+  ScanGraphAlignerOptions o;
+  EXPECT_TRUE(o.validate().isOk());
+  o.capacity = 1;
+  EXPECT_FALSE(o.validate().isOk());
+  o = ScanGraphAlignerOptions();
+  o.icp.max_iterations = 0;
+  EXPECT_FALSE(o.validate().isOk());
+
+  o = ScanGraphAlignerOptions();
+  o.capacity = 3;
+  ScanGraphAligner aligner(o);
+  Scan scan;
+  EXPECT_EQ(aligner.align().code(), StatusCode::kFailedPrecondition);
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(aligner.addScan(Pose2{}, Pose2{}, scan).isOk());
+  EXPECT_EQ(aligner.addScan(Pose2{}, Pose2{}, scan).code(), StatusCode::kOutOfRange);
+  EXPECT_EQ(aligner.addScan(Pose2{std::nan(""), 0, 0}, Pose2{}, scan).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(aligner.size(), 3);
+  aligner.clear();
+  EXPECT_EQ(aligner.size(), 0);
+}
+
+TEST(ScanGraphAlignerTest, AlignedPosesAtLeastThreeTimesBetterThanOdometryOver100Scans) {
+  const std::vector<Box> world = changedWarehouse();
+  ScanGraphAlignerOptions o;
+  o.T_robot_laser = Pose2{0.15, 0.0, 0.0};
+  int runs = 0;
+  for (const unsigned seed : {31u, 32u, 33u}) {
+    const Episode e = makeEpisode(world, 100, seed, o.T_robot_laser);
+    ASSERT_EQ(e.truth.size(), 100u);
+    ScanGraphAligner aligner(o);
+    for (int i = 0; i < 100; ++i) {
+      // Localisation estimates: good at the start (the change comes later), then odometry.
+      const Pose2 T_map_robot =
+          i == 0 ? e.truth[0] : e.truth[0].compose(e.odometry[0].between(e.odometry[i]));
+      ASSERT_TRUE(aligner.addScan(T_map_robot, e.odometry[i], e.scans[i]).isOk());
+    }
+    ASSERT_TRUE(aligner.align().isOk());
+    std::vector<Pose2> aligned, odometry;
+    for (int i = 0; i < 100; ++i) {
+      aligned.push_back(aligner.alignedPose(i));
+      odometry.push_back(aligner.odometryPose(i));
+    }
+    const double odometry_error = gaugeFreeRmsError(odometry, e.truth);
+    const double aligned_error = gaugeFreeRmsError(aligned, e.truth);
+    std::printf(
+        "seed %u: gauge-free RMS error odometry %.4f m, aligned %.4f m (%.1fx), "
+        "ICP %d/%d accepted\n",
+        seed, odometry_error, aligned_error, odometry_error / aligned_error,
+        aligner.stats().icp_accepted, aligner.stats().icp_attempts);
+    EXPECT_GT(odometry_error, 0.05);  // the noise is not negligible
+    EXPECT_LT(aligned_error * 3.0, odometry_error);
+    EXPECT_LT(aligned_error, 0.05);
+    // The first node is the anchor: it stays at its localisation estimate.
+    EXPECT_LT(translationError(aligner.alignedPose(0), e.truth[0]), 1e-9);
+    ++runs;
+  }
+  EXPECT_EQ(runs, 3);
+}
+
+TEST(ScanGraphAlignerTest, SoftAnchorsKeepTheGraphInTheMapFrame) {
+  const std::vector<Box> world = changedWarehouse();
+  ScanGraphAlignerOptions o;
+  o.fix_first_node = false;
+  o.anchor_sigma_m = 0.05;
+  o.anchor_sigma_rad = 0.02;
+  const Episode e = makeEpisode(world, 60, 7);
+  ScanGraphAligner aligner(o);
+  std::mt19937 rng(8);
+  std::normal_distribution<double> g(0.0, 0.03);
+  for (int i = 0; i < 60; ++i) {
+    const Pose2 noisy{e.truth[i].x_m + g(rng), e.truth[i].y_m + g(rng), e.truth[i].theta_rad};
+    ASSERT_TRUE(aligner.addScan(noisy, e.odometry[i], e.scans[i]).isOk());
+  }
+  ASSERT_TRUE(aligner.align().isOk());
+  double worst = 0.0;
+  for (int i = 0; i < 60; ++i) {
+    worst = std::max(worst, translationError(aligner.alignedPose(i), e.truth[i]));
+  }
+  EXPECT_LT(worst, 0.05);  // absolute, no gauge removal
+}
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(DeltaMapRendererTest, RendersChangedRegionFromAlignedScans) {
+  const GridGeometry geometry = testing::warehouseGeometry();
+  const std::vector<Box> world = changedWarehouse();
+  const OccupancyGrid map = testing::rasterize(testing::warehouseBoxes(), geometry);
+  const OccupancyGrid changed_truth = testing::rasterize(world, geometry);
+  const Episode e = makeEpisode(world, 100, 41);
+  ScanGraphAligner aligner{ScanGraphAlignerOptions()};
+  for (int i = 0; i < 100; ++i) {
+    const Pose2 T_map_robot =
+        i == 0 ? e.truth[0] : e.truth[0].compose(e.odometry[0].between(e.odometry[i]));
+    ASSERT_TRUE(aligner.addScan(T_map_robot, e.odometry[i], e.scans[i]).isOk());
+  }
+  ASSERT_TRUE(aligner.align().isOk());
+  DeltaMapRenderer renderer(geometry, DeltaMapRendererOptions());
+  renderer.render(aligner);
+  ASSERT_FALSE(renderer.window().empty());
+  EXPECT_GT(renderer.observedCellCount(), 20000);
+  TriStateGrid delta, truth_tri, map_tri;
+  renderer.toTriState(&delta);
+  changed_truth.toTriState(&truth_tri);
+  map.toTriState(&map_tri);
+  // The Δ-map agrees with the changed world...
+  const AcceptanceResult with_truth = acceptanceIndex(delta, truth_tri).value();
+  // ...and disagrees with the old map where the pallets are.
+  const AcceptanceResult with_map = acceptanceIndex(delta, map_tri).value();
+  std::printf("Δ-map acceptance: vs changed world %.4f (%lld cells), vs old map %.4f\n",
+              with_truth.index(), static_cast<long long>(with_truth.agree + with_truth.disagree),
+              with_map.index());
+  EXPECT_GT(with_truth.index(), 0.97);
+  EXPECT_GT(with_map.disagree, with_truth.disagree + 30);
+  // The pallet at (8..9.2, 0.2..1.2) is seen: its north face cells are occupied in the Δ-map.
+  int seen = 0, total = 0;
+  for (double x = 8.1; x < 9.1; x += 0.05) {
+    const CellIndex c = geometry.worldToCell(x, 1.2);
+    ++total;
+    if (delta.cells[static_cast<std::size_t>(geometry.linear(c))] ==
+        static_cast<std::uint8_t>(CellState::kOccupied)) {
+      ++seen;
+    }
+  }
+  EXPECT_GT(seen, total * 8 / 10);
+
+  // Rendering the odometry poses instead gives a worse Δ-map.
+  std::vector<Pose2> odometry_poses;
+  std::vector<Scan> scans;
+  for (int i = 0; i < 100; ++i) {
+    odometry_poses.push_back(aligner.odometryPose(i));
+    scans.push_back(aligner.scan(i));
+  }
+  renderer.render(odometry_poses.data(), scans.data(), 100, Pose2{});
+  renderer.toTriState(&delta);
+  const AcceptanceResult odometry_truth = acceptanceIndex(delta, truth_tri).value();
+  EXPECT_LT(odometry_truth.index(), with_truth.index());
+}
+
+TEST(DeltaMapRendererTest, RenderClearsThePreviousDeltaMap) {
+  const GridGeometry geometry = testing::warehouseGeometry();
+  DeltaMapRenderer renderer(geometry, DeltaMapRendererOptions());
+  std::mt19937 rng(5);
+  const Pose2 a{2.5, 10.0, M_PI / 2}, b{27.5, 32.5, 0.0};
+  const Scan sa = scanAt(testing::warehouseBoxes(), a, &rng);
+  const Scan sb = scanAt(testing::warehouseBoxes(), b, &rng);
+  renderer.render(&a, &sa, 1, Pose2{});
+  const CellIndex near_a = geometry.worldToCell(2.5, 11.0);
+  EXPECT_TRUE(renderer.observed(geometry.linear(near_a)));
+  renderer.render(&b, &sb, 1, Pose2{});
+  EXPECT_FALSE(renderer.observed(geometry.linear(near_a)));
+  EXPECT_EQ(renderer.deltaMap().logOdds(geometry.linear(near_a)), 0);
+  EXPECT_TRUE(renderer.observed(geometry.linear(geometry.worldToCell(28.5, 32.5))));
+}
+
+TEST(DeltaMapRendererTest, AddScanAndRenderDoNotAllocate) {
+  const GridGeometry geometry = testing::warehouseGeometry();
+  const Episode e = makeEpisode(testing::warehouseBoxes(), 30, 3);
+  ScanGraphAlignerOptions o;
+  o.capacity = 30;
+  ScanGraphAligner aligner(o);
+  DeltaMapRenderer renderer(geometry, DeltaMapRendererOptions());
+  PointToLineIcp icp{IcpOptions()};
+  OrientedPoints pa, pb;
+  long allocations = 0;
+  {
+    testing::AllocationCounter counter;
+    for (int i = 0; i < 30; ++i) {
+      if (!aligner.addScan(e.truth[i], e.odometry[i], e.scans[i]).isOk()) ++allocations;
+    }
+    renderer.render(aligner);
+    pa.fromScan(e.scans[0], Pose2{}, 1, 0.25);
+    pb.fromScan(e.scans[1], Pose2{}, 2, 0.25);
+    icp.setReference(pa);
+    const IcpResult r = icp.match(pb, e.truth[0].between(e.truth[1]));
+    if (!r.accepted) ++allocations;  // counted as a failure too
+    allocations += counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_GT(renderer.observedCellCount(), 1000);
+}
+
+}  // namespace
+}  // namespace deltamap::core
