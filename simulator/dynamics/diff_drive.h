@@ -13,8 +13,8 @@ struct DiffDriveOptions {
   double max_decel_mps2 = 1.2;         // wheel deceleration limit (slowing down / reversing)
   double max_wheel_speed_mps = 1.2;    // commanded wheel speeds are clipped to this
   double robot_radius_m = 0.25;
-  double relative_tolerance = 1e-6;  // CVODE tolerances
-  double absolute_tolerance = 1e-9;
+  double relative_tolerance = 1e-5;  // CVODE tolerances
+  double absolute_tolerance = 1e-8;
   core::Status validate() const;
 };
 

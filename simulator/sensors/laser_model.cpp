@@ -41,7 +41,10 @@ core::Status LaserOptions::validate() const {
 }
 
 double rayDiskDistance(double x_m, double y_m, double angle_rad, const DiskObstacle& d) {
-  const double dx = std::cos(angle_rad), dy = std::sin(angle_rad);
+  return rayDiskDistance(x_m, y_m, std::cos(angle_rad), std::sin(angle_rad), d);
+}
+
+double rayDiskDistance(double x_m, double y_m, double dx, double dy, const DiskObstacle& d) {
   const double ox = x_m - d.x_m, oy = y_m - d.y_m;
   const double b = ox * dx + oy * dy;
   const double c = ox * ox + oy * oy - d.radius_m * d.radius_m;
@@ -69,14 +72,24 @@ void LaserModel::simulate(const core::TriStateGrid& truth, const core::Pose2& T_
   scan->angle_increment_rad = fov / (options_.beam_count - 1);
   scan->range_min_m = options_.range_min_m;
   scan->range_max_m = options_.range_max_m;
+  // Only disks that some beam can reach are tested per beam.
+  DiskObstacle near[8];
+  int near_count = 0;
+  for (int k = 0; k < disk_count && near_count < 8; ++k) {
+    const double d = std::hypot(disks[k].x_m - T_world_laser.x_m, disks[k].y_m - T_world_laser.y_m);
+    if (d - disks[k].radius_m < options_.range_max_m) near[near_count++] = disks[k];
+  }
   for (int i = 0; i < options_.beam_count; ++i) {
     const double a = T_world_laser.theta_rad + scan->angle(i);
     const core::RayCastResult hit =
         core::castRay(truth, T_world_laser.x_m, T_world_laser.y_m, a, options_.range_max_m);
     double r = hit.hit ? hit.range_m : options_.range_max_m;
-    for (int k = 0; k < disk_count; ++k) {
-      const double d = rayDiskDistance(T_world_laser.x_m, T_world_laser.y_m, a, disks[k]);
-      if (d >= 0.0 && d < r) r = d;
+    if (near_count > 0) {
+      const double dx = std::cos(a), dy = std::sin(a);
+      for (int k = 0; k < near_count; ++k) {
+        const double d = rayDiskDistance(T_world_laser.x_m, T_world_laser.y_m, dx, dy, near[k]);
+        if (d >= 0.0 && d < r) r = d;
+      }
     }
     if (random_.uniform() < options_.invalid_probability) {
       scan->ranges_m[i] = 0.0f;

@@ -35,7 +35,7 @@ struct DiskObstacle {
 };
 
 // Simulates LMS200 scans by casting rays on the ground-truth grid with core::castRay (plus
-// other robots as disks). Never allocates.
+// other robots as disks; the 8 nearest within range are considered). Never allocates.
 class LaserModel {
  public:
   LaserModel(const LaserOptions& options, std::uint64_t seed);
@@ -57,5 +57,7 @@ class LaserModel {
 
 // Distance along a ray from (x, y) at angle to a disk, or a negative value if missed.
 double rayDiskDistance(double x_m, double y_m, double angle_rad, const DiskObstacle& disk);
+// Same with the ray's unit direction (dx, dy) given.
+double rayDiskDistance(double x_m, double y_m, double dx, double dy, const DiskObstacle& disk);
 
 }  // namespace deltamap::sim

@@ -4,11 +4,9 @@
 
 #include "simulator/dynamics/diff_drive.h"
 #include "simulator/sensors/encoder_model.h"
-#include "simulator/sensors/sim_random.h"
-#ifdef DELTAMAP_SIM_HAVE_LASER
 #include "simulator/sensors/laser_model.h"
+#include "simulator/sensors/sim_random.h"
 #include "simulator/world/world.h"
-#endif
 
 namespace deltamap::sim {
 namespace {
@@ -139,7 +137,6 @@ TEST(SimRandomTest, DeterministicAndRoughlyNormal) {
   EXPECT_NEAR(sum2 / n, 1.0, 0.05);
 }
 
-#ifdef DELTAMAP_SIM_HAVE_LASER
 World boxWorld() {
   Layout layout;
   layout.width_m = 10.0;
@@ -211,11 +208,12 @@ TEST(LaserModelTest, LimitsNoiseInvalidBeamsAndOtherRobots) {
   EXPECT_LT(rms, 0.02);
   // The centre beam hits the other robot 1.75 m away.
   const int centre = 180;
-  if (scan.hasReturn(centre)) EXPECT_NEAR(scan.ranges_m[centre], 1.75, 0.05);
+  if (scan.hasReturn(centre)) {
+    EXPECT_NEAR(scan.ranges_m[centre], 1.75, 0.05);
+  }
   EXPECT_NEAR(rayDiskDistance(3.0, 3.0, 0.0, other), 1.75, 1e-12);
   EXPECT_LT(rayDiskDistance(3.0, 3.0, kPi, other), 0.0);
 }
-#endif
 
 }  // namespace
 }  // namespace deltamap::sim

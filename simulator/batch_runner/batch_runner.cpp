@@ -1,0 +1,653 @@
+#include "simulator/batch_runner/batch_runner.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "hal/files/map_png.h"
+#include "hal/files/ros_map.h"
+#include "hal/interfaces/clock.h"
+#include "simulator/batch_runner/robot_brain.h"
+#include "simulator/dynamics/diff_drive.h"
+#include "simulator/sensors/encoder_model.h"
+#include "simulator/sensors/laser_model.h"
+#include "simulator/sim_hal/sim_clock.h"
+#include "simulator/sim_hal/sim_devices.h"
+#include "simulator/sim_hal/sim_network.h"
+#include "simulator/world/forklift.h"
+#include "simulator/world/world.h"
+
+namespace deltamap::sim {
+namespace {
+
+using core::Status;
+using core::TimestampUs;
+
+Status ioError(const std::string& message) { return Status(core::StatusCode::kIoError, message); }
+
+// A robot's link to the simulated network.
+class RobotPeerLink final : public PeerLink {
+ public:
+  RobotPeerLink(SimNetwork* network, int self, const TimestampUs* now_us)
+      : network_(network), self_(self), now_us_(now_us) {}
+  bool send(int to, const std::uint8_t* data, std::size_t size) override {
+    return network_->send(self_, to, data, size, *now_us_);
+  }
+  int broadcast(const std::uint8_t* data, std::size_t size) override {
+    return network_->broadcast(self_, data, size, *now_us_);
+  }
+
+ private:
+  SimNetwork* network_;
+  int self_;
+  const TimestampUs* now_us_;
+};
+
+// Everything simulated about one robot, plus its brain and its records.
+struct SimRobot {
+  RobotSpec spec;
+  std::unique_ptr<DiffDrive> drive;
+  std::unique_ptr<WheelEncoders> encoders;
+  std::unique_ptr<FirmwareOdometry> firmware;
+  std::unique_ptr<LaserModel> laser;
+  SimClock clock;
+  SimLaserScanner laser_device;
+  SimMobileBase base;
+  std::unique_ptr<RobotPeerLink> link;
+  std::unique_ptr<RobotBrain> brain;
+  ChangeObserver observer;
+  core::Odometry last_odometry;
+  std::int64_t laser_phase_steps = 0;
+  std::FILE* csv = nullptr;
+  std::vector<cv::Point2d> gt_trace;
+  std::vector<cv::Point2d> est_trace;
+  double error_sum = 0.0;
+  double error_max = 0.0;
+  double error_last = 0.0;
+  long error_samples = 0;
+  double distance_m = 0.0;
+  int stall_events = 0;
+  bool was_stalled = false;
+  double last_acceptance = -1.0;
+  core::Pose2 last_pose;
+};
+
+// Collision test for one robot: the world's occupied cells and the other robots' disks.
+class RobotCollisions final : public CollisionChecker {
+ public:
+  RobotCollisions(const World* world, const std::vector<std::unique_ptr<SimRobot>>* robots,
+                  int self, double radius_m)
+      : world_(world), robots_(robots), self_(self), radius_m_(radius_m) {}
+  bool collides(double x_m, double y_m) const override {
+    if (world_->diskCollides(x_m, y_m, radius_m_)) return true;
+    for (int i = 0; i < static_cast<int>(robots_->size()); ++i) {
+      if (i == self_) continue;
+      const core::Pose2& p = (*robots_)[i]->drive->state().pose;
+      if (std::hypot(p.x_m - x_m, p.y_m - y_m) < 2.0 * radius_m_) return true;
+    }
+    return false;
+  }
+
+ private:
+  const World* world_;
+  const std::vector<std::unique_ptr<SimRobot>>* robots_;
+  int self_;
+  double radius_m_;
+};
+
+// Progress bar with speed-up and ETA on stderr, redrawn at most 4 times per wall second.
+class ProgressBar {
+ public:
+  ProgressBar(bool enabled, int run_index, int run_count, double total_s)
+      : enabled_(enabled), run_index_(run_index), run_count_(run_count), total_s_(total_s) {
+    start_us_ = wall_.now();
+    last_us_ = start_us_ - 1000000;
+  }
+  void update(double sim_s, bool force) {
+    if (!enabled_) return;
+    const TimestampUs now = wall_.now();
+    if (!force && now - last_us_ < 250000) return;
+    last_us_ = now;
+    const double wall_s = core::usToSeconds(now - start_us_);
+    const double frac = std::clamp(sim_s / total_s_, 0.0, 1.0);
+    const double speed = wall_s > 0.0 ? sim_s / wall_s : 0.0;
+    const double eta = speed > 0.0 ? (total_s_ - sim_s) / speed : 0.0;
+    constexpr int kWidth = 30;
+    char bar[kWidth + 1];
+    const int filled = static_cast<int>(frac * kWidth);
+    for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
+    bar[kWidth] = '\0';
+    char sim_txt[64], total_txt[64], eta_txt[64];
+    hms(sim_s, sim_txt);
+    hms(total_s_, total_txt);
+    hms(eta, eta_txt);
+    std::fprintf(stderr, "\rrun %d/%d [%s] %5.1f%%  sim %s / %s  %6.0fx  ETA %s ", run_index_ + 1,
+                 run_count_, bar, 100.0 * frac, sim_txt, total_txt, speed, eta_txt);
+    if (force) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+  double wallSeconds() const { return core::usToSeconds(wall_.now() - start_us_); }
+
+ private:
+  static void hms(double s, char* out) {
+    const long t = static_cast<long>(std::max(0.0, s));
+    std::snprintf(out, 64, "%02ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  }
+  hal::SteadyClock wall_;  // wall time only for the progress display and the speed-up figure
+  bool enabled_;
+  int run_index_, run_count_;
+  double total_s_;
+  TimestampUs start_us_ = 0, last_us_ = 0;
+};
+
+std::int64_t stepsOf(double period_s, double dt_s) {
+  return std::max<std::int64_t>(1, std::llround(period_s / dt_s));
+}
+
+core::ProbabilityGrid truthToProbability(const core::TriStateGrid& truth) {
+  core::ProbabilityGrid p;
+  p.geometry = truth.geometry;
+  p.cells.resize(truth.cells.size());
+  for (std::size_t i = 0; i < truth.cells.size(); ++i) {
+    const auto s = static_cast<core::CellState>(truth.cells[i]);
+    p.cells[i] = s == core::CellState::kOccupied ? 100 : s == core::CellState::kFree ? 0 : -1;
+  }
+  return p;
+}
+
+core::ProbabilityGrid timeMapToProbability(const core::TimeMap& tm) {
+  // Reliability 1 → 100 (black, like the paper's Fig. 3), 0 → 0 (white).
+  core::ProbabilityGrid p;
+  p.geometry = tm.geometry();
+  p.cells.resize(p.geometry.cellCount());
+  for (std::int64_t i = 0; i < p.geometry.cellCount(); ++i) {
+    p.cells[i] = static_cast<std::int8_t>(std::lround(100.0 * std::clamp(tm.value(i), 0.0, 1.0)));
+  }
+  return p;
+}
+
+Status saveRobotMaps(const SimRobot& r, const std::string& dir, const std::string& suffix) {
+  if (const core::OccupancyGrid* map = r.brain->map()) {
+    core::ProbabilityGrid p;
+    map->toProbability(&p);
+    const std::string base = dir + "/robot_" + r.spec.name + "_map" + suffix;
+    Status s = hal::saveRosMap(base + ".yaml", p);
+    if (!s) return s;
+    s = hal::saveMapPng(base + ".png", p);
+    if (!s) return s;
+  }
+  if (const core::TimeMap* tm = r.brain->timeMap()) {
+    const std::string base = dir + "/robot_" + r.spec.name + "_timemap" + suffix;
+    Status s = hal::saveRosMap(base + ".yaml", timeMapToProbability(*tm), hal::RosMapMode::kScale);
+    if (!s) return s;
+    s = hal::saveTimeMapPng(base + ".png", *tm);
+    if (!s) return s;
+  }
+  return Status::ok();
+}
+
+// The world (static part black, containers green as in the paper's Fig. 4) with every robot's
+// ground-truth trace (solid) and estimated trace (thin), start (circle) and end (disk).
+Status saveTracesPng(const World& world, const std::vector<std::unique_ptr<SimRobot>>& robots,
+                     double scale, const std::string& path) {
+  const core::GridGeometry& g = world.geometry();
+  const int w = std::max(1, static_cast<int>(std::lround(g.width() * scale)));
+  const int h = std::max(1, static_cast<int>(std::lround(g.height() * scale)));
+  cv::Mat cells(g.height(), g.width(), CV_8UC3);
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      const std::int64_t i = g.linear({cx, cy});
+      const bool occ = world.truth().cells[i] != static_cast<std::uint8_t>(core::CellState::kFree);
+      const bool stat =
+          world.staticPart().cells[i] != static_cast<std::uint8_t>(core::CellState::kFree);
+      cv::Vec3b c = !occ   ? cv::Vec3b(255, 255, 255)
+                    : stat ? cv::Vec3b(40, 40, 40)
+                           : cv::Vec3b(60, 170, 60);
+      cells.at<cv::Vec3b>(g.height() - 1 - cy, cx) = c;  // image row 0 = top = max y
+    }
+  }
+  cv::Mat img;
+  cv::resize(cells, img, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  const cv::Scalar colours[] = {{200, 60, 30},  {30, 60, 220},  {200, 30, 200},
+                                {20, 160, 220}, {120, 120, 20}, {90, 20, 140}};
+  auto toPixel = [&](const cv::Point2d& p) {
+    double gx, gy;
+    g.worldToGrid(p.x, p.y, &gx, &gy);
+    return cv::Point(static_cast<int>(std::lround(gx * scale)),
+                     static_cast<int>(std::lround(h - gy * scale)));
+  };
+  for (std::size_t k = 0; k < robots.size(); ++k) {
+    const SimRobot& r = *robots[k];
+    const cv::Scalar c = colours[k % 6];
+    const cv::Scalar light = (c + cv::Scalar(255, 255, 255)) * 0.5;
+    std::vector<cv::Point> pts;
+    for (const auto& p : r.est_trace) pts.push_back(toPixel(p));
+    if (pts.size() > 1) cv::polylines(img, pts, false, light, 1, cv::LINE_AA);
+    pts.clear();
+    for (const auto& p : r.gt_trace) pts.push_back(toPixel(p));
+    if (pts.size() > 1) cv::polylines(img, pts, false, c, 2, cv::LINE_AA);
+    if (!pts.empty()) {
+      cv::circle(img, pts.front(), 6, c, 2, cv::LINE_AA);
+      cv::circle(img, pts.back(), 6, c, cv::FILLED, cv::LINE_AA);
+      cv::putText(img, r.spec.name, pts.back() + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX, 0.6, c,
+                  2, cv::LINE_AA);
+    }
+  }
+  try {
+    if (!cv::imwrite(path, img)) return ioError("cannot write " + path);
+  } catch (const cv::Exception& e) {
+    return ioError("cannot write " + path + ": " + e.what());
+  }
+  return Status::ok();
+}
+
+Status writeFile(const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) return ioError("cannot open " + path + " for writing");
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (std::fclose(f) != 0 || !ok) return ioError("cannot write " + path);
+  return Status::ok();
+}
+
+void emitRunResult(YAML::Emitter& y, const RunResult& r) {
+  y << YAML::BeginMap;
+  y << YAML::Key << "seed" << YAML::Value << r.seed;
+  y << YAML::Key << "simulated_s" << YAML::Value << r.simulated_s;
+  y << YAML::Key << "wall_s" << YAML::Value << r.wall_s;
+  y << YAML::Key << "speed_up" << YAML::Value << r.speed_up;
+  y << YAML::Key << "changes" << YAML::Value << r.changes;
+  y << YAML::Key << "containers_added" << YAML::Value << r.containers_added;
+  y << YAML::Key << "containers_removed" << YAML::Value << r.containers_removed;
+  y << YAML::Key << "forklift_skipped" << YAML::Value << r.forklift_skipped;
+  y << YAML::Key << "robots" << YAML::Value << YAML::BeginSeq;
+  for (const RobotRunResult& rr : r.robots) {
+    y << YAML::BeginMap;
+    y << YAML::Key << "name" << YAML::Value << rr.name;
+    y << YAML::Key << "brain" << YAML::Value << rr.brain;
+    y << YAML::Key << "mean_error_m" << YAML::Value << rr.mean_error_m;
+    y << YAML::Key << "max_error_m" << YAML::Value << rr.max_error_m;
+    y << YAML::Key << "final_error_m" << YAML::Value << rr.final_error_m;
+    y << YAML::Key << "distance_m" << YAML::Value << rr.distance_m;
+    y << YAML::Key << "stall_events" << YAML::Value << rr.stall_events;
+    y << YAML::Key << "changes_seen" << YAML::Value << rr.changes_seen;
+    y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
+    y << YAML::EndMap;
+  }
+  y << YAML::EndSeq << YAML::EndMap;
+}
+
+}  // namespace
+
+Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& run_dir,
+               const RunnerOptions& options, RunResult* result, TeamSeries* series) {
+  Status valid = scenario.validate();
+  if (!valid) return valid;
+  std::error_code ec;
+  std::filesystem::create_directories(run_dir, ec);
+  if (ec) return ioError("cannot create " + run_dir + ": " + ec.message());
+
+  // World (optionally over a ROS map).
+  core::Result<World> world_or = core::invalidArgument("unset");
+  if (!scenario.layout.static_map_yaml.empty()) {
+    auto map = hal::loadRosMap(scenario.layout.static_map_yaml);
+    if (!map) return map.status();
+    world_or = World::create(scenario.layout, seed, &*map);
+  } else {
+    world_or = World::create(scenario.layout, seed);
+  }
+  if (!world_or) return world_or.status();
+  World world = std::move(*world_or);
+  const core::TriStateGrid initial_truth = world.truth();
+  Forklift forklift(scenario.forklift, seed);
+  const int n = static_cast<int>(scenario.robots.size());
+  SimNetwork network(scenario.network, n, seed);
+  TimestampUs now_us = 0;
+
+  const double dt = scenario.physics_dt_s;
+  const std::int64_t odo_every = stepsOf(scenario.odometry_period_s, dt);
+  const std::int64_t laser_every = stepsOf(1.0 / scenario.laser.rate_hz, dt);
+  const std::int64_t record_every = stepsOf(scenario.record_period_s, dt);
+  const std::int64_t accept_every = stepsOf(scenario.acceptance_period_s, dt);
+  const std::int64_t snapshot_every =
+      scenario.snapshot_period_s > 0.0 ? stepsOf(scenario.snapshot_period_s, dt) : 0;
+  const std::int64_t total_steps = std::llround(scenario.duration_s / dt);
+  const TimestampUs dt_us = core::secondsToUs(dt);
+
+  std::vector<std::unique_ptr<SimRobot>> robots;
+  for (int i = 0; i < n; ++i) {
+    const RobotSpec& spec = scenario.robots[i];
+    if (world.diskCollides(spec.start.x_m, spec.start.y_m, scenario.dynamics.robot_radius_m)) {
+      return core::invalidArgument("robot " + spec.name + " starts inside an obstacle");
+    }
+    auto r = std::make_unique<SimRobot>();
+    r->spec = spec;
+    const std::uint64_t rs = seed * 1000003ULL + static_cast<std::uint64_t>(i) * 7919ULL;
+    r->drive = std::make_unique<DiffDrive>(scenario.dynamics, spec.start);
+    r->encoders = std::make_unique<WheelEncoders>(scenario.encoders, rs + 1);
+    r->firmware = std::make_unique<FirmwareOdometry>(scenario.odometry);
+    r->laser = std::make_unique<LaserModel>(scenario.laser, rs + 2);
+    r->clock = SimClock(core::secondsToUs(spec.clock_offset_s));
+    r->link = std::make_unique<RobotPeerLink>(&network, i, &now_us);
+    r->laser_phase_steps = (laser_every * i) / n;
+    r->last_pose = spec.start;
+    r->last_odometry = r->firmware->sample(r->clock.now());
+    BrainContext ctx;
+    ctx.robot_index = i;
+    ctx.robot_count = n;
+    ctx.robot_name = spec.name;
+    ctx.role = spec.role;
+    ctx.T_world_odom = spec.start;
+    ctx.T_robot_laser = r->laser->mount();
+    ctx.initial_map = &initial_truth;
+    ctx.time_map = scenario.time_map;
+    ctx.seed = rs + 3;
+    ctx.peers = r->link.get();
+    ctx.options = spec.brain_options;
+    auto brain = BrainFactory::instance().create(spec.brain, ctx);
+    if (!brain)
+      return core::invalidArgument("robot " + spec.name + ": " + brain.status().message());
+    r->brain = std::move(*brain);
+    const std::string csv_path = run_dir + "/robot_" + spec.name + ".csv";
+    r->csv = std::fopen(csv_path.c_str(), "wb");
+    if (r->csv == nullptr) return ioError("cannot open " + csv_path);
+    std::fprintf(r->csv,
+                 "t_s,gt_x_m,gt_y_m,gt_theta_rad,est_x_m,est_y_m,est_theta_rad,error_m,"
+                 "odom_x_m,odom_y_m,odom_theta_rad,stalled\n");
+    robots.push_back(std::move(r));
+  }
+  struct CsvCloser {
+    std::vector<std::unique_ptr<SimRobot>>* robots;
+    ~CsvCloser() {
+      for (auto& r : *robots) {
+        if (r->csv != nullptr) std::fclose(r->csv);
+        r->csv = nullptr;
+      }
+    }
+  } closer{&robots};
+
+  std::vector<RobotCollisions> collisions;
+  for (int i = 0; i < n; ++i) {
+    collisions.emplace_back(&world, &robots, i, scenario.dynamics.robot_radius_m);
+  }
+  std::vector<DiskObstacle> disks;
+  disks.reserve(n);
+  std::vector<RobotDisk> robot_disks(n);
+  std::vector<NetworkMessage> inbox;
+  core::Scan scan;
+  core::TriStateGrid scratch;
+
+  std::string changes_csv = "index,t_s,slot,action,x_m,y_m,w_m,h_m,filled_after\n";
+  std::string acceptance_csv = "t_s,robot,agree,disagree,acceptance_index\n";
+  char line[512];
+  ProgressBar progress(options.progress, options.run_index, options.run_count, scenario.duration_s);
+
+  auto record = [&](std::int64_t step) {
+    const double t_s = core::usToSeconds(now_us);
+    const int k = static_cast<int>(step / record_every);
+    for (auto& rp : robots) {
+      SimRobot& r = *rp;
+      const core::Pose2 gt = r.drive->state().pose;
+      const core::Pose2 est = r.brain->estimatedPose();
+      const double e = localizationError(gt, est);
+      r.error_sum += e;
+      r.error_max = std::max(r.error_max, e);
+      r.error_last = e;
+      ++r.error_samples;
+      if (series != nullptr) series->localization_error.add(k, t_s, e);
+      std::fprintf(r.csv, "%.2f,%.4f,%.4f,%.5f,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.5f,%d\n", t_s,
+                   gt.x_m, gt.y_m, gt.theta_rad, est.x_m, est.y_m, est.theta_rad, e,
+                   r.last_odometry.pose.x_m, r.last_odometry.pose.y_m,
+                   r.last_odometry.pose.theta_rad, r.drive->stalled() ? 1 : 0);
+      r.gt_trace.emplace_back(gt.x_m, gt.y_m);
+      r.est_trace.emplace_back(est.x_m, est.y_m);
+    }
+  };
+  auto scoreMaps = [&](std::int64_t step) {
+    const double t_s = core::usToSeconds(now_us);
+    const int k = static_cast<int>(step / accept_every);
+    for (auto& rp : robots) {
+      const core::OccupancyGrid* map = rp->brain->map();
+      if (map == nullptr || !map->geometry().sameAs(world.geometry())) continue;
+      auto acc = mapAcceptance(*map, world.truth(), &scratch);
+      if (!acc) continue;
+      rp->last_acceptance = acc->index();
+      if (series != nullptr) series->acceptance.add(k, t_s, acc->index());
+      std::snprintf(line, sizeof(line), "%.2f,%s,%lld,%lld,%.6f\n", t_s, rp->spec.name.c_str(),
+                    static_cast<long long>(acc->agree), static_cast<long long>(acc->disagree),
+                    acc->index());
+      acceptance_csv += line;
+    }
+  };
+
+  record(0);
+  scoreMaps(0);
+  for (std::int64_t step = 1; step <= total_steps; ++step) {
+    now_us = step * dt_us;
+    // 1. Physics, encoders and firmware odometry of every robot.
+    for (int i = 0; i < n; ++i) {
+      SimRobot& r = *robots[i];
+      r.drive->advance(dt, &collisions[i]);
+      const DiffDriveState& st = r.drive->state();
+      r.encoders->update(st.s_left_m, st.s_right_m);
+      r.firmware->update(r.encoders->leftTicks(), r.encoders->rightTicks(), dt);
+      r.clock.advanceTo(now_us);
+      r.distance_m += std::hypot(st.pose.x_m - r.last_pose.x_m, st.pose.y_m - r.last_pose.y_m);
+      r.last_pose = st.pose;
+      if (r.drive->stalled() && !r.was_stalled) ++r.stall_events;
+      r.was_stalled = r.drive->stalled();
+    }
+    for (int i = 0; i < n; ++i) {
+      robot_disks[i] = {robots[i]->drive->state().pose.x_m, robots[i]->drive->state().pose.y_m};
+    }
+    // 2. The forklift.
+    MapChange change;
+    if (forklift.step(now_us, robot_disks, &world, &change)) {
+      const int idx = static_cast<int>(forklift.log().size()) - 1;
+      for (auto& r : robots) r->observer.addChange(idx, change);
+      std::snprintf(line, sizeof(line), "%d,%.2f,%d,%s,%.3f,%.3f,%.3f,%.3f,%d\n", idx,
+                    core::usToSeconds(change.stamp_us), change.slot,
+                    change.added ? "add" : "remove", change.area.x_m, change.area.y_m,
+                    change.area.w_m, change.area.h_m, change.filled_after);
+      changes_csv += line;
+    }
+    // 3. Sensors through the simulated HAL.
+    for (int i = 0; i < n; ++i) {
+      SimRobot& r = *robots[i];
+      const bool odo_due = step % odo_every == 0;
+      const bool laser_due = (step + r.laser_phase_steps) % laser_every == 0;
+      if (odo_due) {
+        r.base.deliver(r.firmware->sample(r.clock.now()));
+        hal::BaseStatus status = r.base.status();
+        status.left_stall = status.right_stall = r.drive->stalled();
+        r.base.setStatus(status);
+      }
+      if (laser_due) {
+        disks.clear();
+        for (int j = 0; j < n; ++j) {
+          if (j == i) continue;
+          disks.push_back(
+              {robot_disks[j].x_m, robot_disks[j].y_m, scenario.dynamics.robot_radius_m});
+        }
+        r.laser->simulate(world.truth(), r.drive->state().pose, disks.data(),
+                          static_cast<int>(disks.size()), r.clock.now(), &scan);
+        r.observer.onScan(r.drive->state().pose.compose(r.laser->mount()), scan, now_us);
+        r.laser_device.deliver(scan);
+      }
+      // 4. The robot's software: drain the HAL, run the brain, send its command back.
+      if (!odo_due && !laser_due) continue;
+      core::Odometry odometry;
+      while (r.base.next(&odometry, 0).isOk()) {
+        r.last_odometry = odometry;
+        r.brain->onOdometry(odometry);
+      }
+      if (r.base.status().left_stall || r.base.status().right_stall) r.brain->onStall();
+      while (r.laser_device.next(&scan, 0).isOk()) r.brain->onScan(scan, r.last_odometry);
+      network.receive(i, now_us, &inbox);
+      for (const NetworkMessage& m : inbox) {
+        r.brain->onPeerMessage(m.from, m.bytes.data(), m.bytes.size());
+      }
+      double v = 0.0, w = 0.0;
+      r.brain->velocityCommand(&v, &w);
+      if (!r.base.command(v, w).isOk()) r.base.stop();
+      r.drive->command(r.base.commandedV(), r.base.commandedW());
+    }
+    // 5. Records, scores, snapshots, progress.
+    if (step % record_every == 0) record(step);
+    if (step % accept_every == 0) scoreMaps(step);
+    if (options.write_maps && snapshot_every > 0 && step % snapshot_every == 0 &&
+        step != total_steps) {
+      char suffix[32];
+      std::snprintf(suffix, sizeof(suffix), "_t%06lld",
+                    static_cast<long long>(std::llround(core::usToSeconds(now_us))));
+      for (auto& r : robots) {
+        Status s = saveRobotMaps(*r, run_dir, suffix);
+        if (!s) return s;
+      }
+    }
+    if ((step & 1023) == 0) progress.update(core::usToSeconds(now_us), false);
+  }
+  progress.update(core::usToSeconds(now_us), true);
+  if (total_steps % accept_every != 0) scoreMaps(total_steps);
+
+  // Outputs of the run.
+  for (auto& r : robots) {
+    if (std::fflush(r->csv) != 0) return ioError("cannot write robot CSV of " + r->spec.name);
+  }
+  Status s = writeFile(run_dir + "/changes.csv", changes_csv);
+  if (!s) return s;
+  s = writeFile(run_dir + "/acceptance.csv", acceptance_csv);
+  if (!s) return s;
+  std::string seen_csv = "index,t_s,robot,seen_t_s,delay_s\n";
+  for (std::size_t c = 0; c < forklift.log().size(); ++c) {
+    for (auto& r : robots) {
+      const auto& seen = r->observer.seenAt();
+      const TimestampUs t_seen = c < seen.size() ? seen[c] : -1;
+      const double t_change = core::usToSeconds(forklift.log()[c].stamp_us);
+      std::snprintf(line, sizeof(line), "%zu,%.2f,%s,%.2f,%.2f\n", c, t_change,
+                    r->spec.name.c_str(), t_seen >= 0 ? core::usToSeconds(t_seen) : -1.0,
+                    t_seen >= 0 ? core::usToSeconds(t_seen) - t_change : -1.0);
+      seen_csv += line;
+    }
+  }
+  s = writeFile(run_dir + "/changes_seen.csv", seen_csv);
+  if (!s) return s;
+  if (options.write_maps) {
+    for (auto& r : robots) {
+      s = saveRobotMaps(*r, run_dir, "");
+      if (!s) return s;
+    }
+    const core::ProbabilityGrid truth = truthToProbability(world.truth());
+    s = hal::saveRosMap(run_dir + "/world_truth.yaml", truth);
+    if (!s) return s;
+    s = hal::saveMapPng(run_dir + "/world_truth.png", truth);
+    if (!s) return s;
+    s = hal::saveRosMap(run_dir + "/world_initial.yaml", truthToProbability(initial_truth));
+    if (!s) return s;
+    s = saveTracesPng(world, robots, scenario.trace_png_scale, run_dir + "/traces.png");
+    if (!s) return s;
+  }
+
+  RunResult rr;
+  rr.seed = seed;
+  rr.simulated_s = core::usToSeconds(now_us);
+  rr.wall_s = progress.wallSeconds();
+  rr.speed_up = rr.wall_s > 0.0 ? rr.simulated_s / rr.wall_s : 0.0;
+  rr.changes = static_cast<int>(forklift.log().size());
+  for (const MapChange& c : forklift.log())
+    (c.added ? rr.containers_added : rr.containers_removed)++;
+  rr.forklift_skipped = forklift.skipped();
+  for (auto& r : robots) {
+    RobotRunResult x;
+    x.name = r->spec.name;
+    x.brain = r->spec.brain;
+    x.mean_error_m = r->error_samples > 0 ? r->error_sum / r->error_samples : 0.0;
+    x.max_error_m = r->error_max;
+    x.final_error_m = r->error_last;
+    x.distance_m = r->distance_m;
+    x.stall_events = r->stall_events;
+    x.changes_seen = r->observer.seenCount();
+    x.final_acceptance = r->last_acceptance;
+    rr.robots.push_back(x);
+  }
+  YAML::Emitter y;
+  y.SetDoublePrecision(6);
+  y << YAML::BeginMap;
+  y << YAML::Key << "scenario" << YAML::Value << scenario.name;
+  y << YAML::Key << "source" << YAML::Value << scenario.source_path;
+  y << YAML::Key << "layout" << YAML::Value << world.layout().name;
+  y << YAML::Key << "duration_s" << YAML::Value << scenario.duration_s;
+  y << YAML::Key << "result" << YAML::Value;
+  emitRunResult(y, rr);
+  y << YAML::EndMap;
+  s = writeFile(run_dir + "/summary.yaml", std::string(y.c_str()) + "\n");
+  if (!s) return s;
+  if (result != nullptr) *result = rr;
+  return Status::ok();
+}
+
+Status runScenario(const Scenario& scenario, const std::string& out_dir, bool progress,
+                   std::vector<RunResult>* results) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return ioError("cannot create " + out_dir + ": " + ec.message());
+  TeamSeries series;
+  std::vector<RunResult> all;
+  for (int k = 0; k < scenario.runs; ++k) {
+    const std::uint64_t seed = scenario.seed + static_cast<std::uint64_t>(k);
+    RunnerOptions options;
+    options.progress = progress;
+    options.run_index = k;
+    options.run_count = scenario.runs;
+    RunResult r;
+    Status s =
+        runOnce(scenario, seed, out_dir + "/run-" + std::to_string(seed), options, &r, &series);
+    if (!s) return s;
+    all.push_back(r);
+  }
+  Status s = writeFile(out_dir + "/localization_error_eq5.csv",
+                       series.localization_error.toCsv("mean_error_m"));
+  if (!s) return s;
+  s = writeFile(out_dir + "/acceptance_mean.csv", series.acceptance.toCsv("mean_acceptance"));
+  if (!s) return s;
+
+  double err_sum = 0.0, err_max = 0.0, speed_sum = 0.0;
+  int err_n = 0;
+  for (const RunResult& r : all) {
+    speed_sum += r.speed_up;
+    for (const RobotRunResult& x : r.robots) {
+      err_sum += x.mean_error_m;
+      err_max = std::max(err_max, x.max_error_m);
+      ++err_n;
+    }
+  }
+  YAML::Emitter y;
+  y.SetDoublePrecision(6);
+  y << YAML::BeginMap;
+  y << YAML::Key << "scenario" << YAML::Value << scenario.name;
+  y << YAML::Key << "source" << YAML::Value << scenario.source_path;
+  y << YAML::Key << "runs" << YAML::Value << scenario.runs;
+  y << YAML::Key << "robots" << YAML::Value << static_cast<int>(scenario.robots.size());
+  y << YAML::Key << "duration_s" << YAML::Value << scenario.duration_s;
+  y << YAML::Key << "mean_localization_error_m" << YAML::Value
+    << (err_n > 0 ? err_sum / err_n : 0.0);
+  y << YAML::Key << "max_localization_error_m" << YAML::Value << err_max;
+  y << YAML::Key << "mean_speed_up" << YAML::Value
+    << (all.empty() ? 0.0 : speed_sum / static_cast<double>(all.size()));
+  y << YAML::Key << "eq5_csv" << YAML::Value << "localization_error_eq5.csv";
+  y << YAML::Key << "per_run" << YAML::Value << YAML::BeginSeq;
+  for (const RunResult& r : all) emitRunResult(y, r);
+  y << YAML::EndSeq << YAML::EndMap;
+  s = writeFile(out_dir + "/summary.yaml", std::string(y.c_str()) + "\n");
+  if (!s) return s;
+  if (results != nullptr) *results = all;
+  return Status::ok();
+}
+
+}  // namespace deltamap::sim

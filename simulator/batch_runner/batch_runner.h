@@ -1,0 +1,65 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/types/status.h"
+#include "simulator/batch_runner/scenario.h"
+#include "simulator/metrics/metrics.h"
+
+namespace deltamap::sim {
+
+// Per-robot figures of one run.
+struct RobotRunResult {
+  std::string name;
+  std::string brain;
+  double mean_error_m = 0.0;  // eq. 4 averaged over the recorded samples
+  double max_error_m = 0.0;
+  double final_error_m = 0.0;
+  double distance_m = 0.0;  // ground-truth path length
+  int stall_events = 0;
+  int changes_seen = 0;
+  double final_acceptance = -1.0;  // -1: the brain keeps no map
+};
+
+// Figures of one run (one seed).
+struct RunResult {
+  std::uint64_t seed = 0;
+  double simulated_s = 0.0;
+  double wall_s = 0.0;
+  double speed_up = 0.0;
+  int changes = 0;
+  int containers_added = 0;
+  int containers_removed = 0;
+  std::uint64_t forklift_skipped = 0;
+  std::vector<RobotRunResult> robots;
+};
+
+// Options of the runner that are not part of the scenario.
+struct RunnerOptions {
+  bool progress = true;    // progress bar with ETA on stderr
+  bool write_maps = true;  // maps, time-maps and pictures at the end (and snapshots)
+  int run_index = 0;       // for the progress bar: "run i/n"
+  int run_count = 1;
+};
+
+// Series shared across runs for eq. 5 and the mean acceptance index.
+struct TeamSeries {
+  AveragedSeries localization_error;  // eq. 5 over robots and runs
+  AveragedSeries acceptance;          // acceptance index over robots (with maps) and runs
+};
+
+// Runs one seed of a scenario in lockstep: N robots with CVODE dynamics, encoders and laser,
+// each served through the simulated HAL to its RobotBrain, the forklift changing the world.
+// Writes the run's outputs into run_dir (created). Deterministic from the seed.
+core::Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& run_dir,
+                     const RunnerOptions& options, RunResult* result, TeamSeries* series);
+
+// Runs scenario.runs seeds (seed, seed + 1, ...) into out_dir/run-<seed>/ and writes
+// out_dir/summary.yaml, out_dir/localization_error_eq5.csv and out_dir/acceptance_mean.csv.
+core::Status runScenario(const Scenario& scenario, const std::string& out_dir, bool progress,
+                         std::vector<RunResult>* results);
+
+}  // namespace deltamap::sim

@@ -1,0 +1,39 @@
+#include "simulator/batch_runner/robot_brain.h"
+
+#include "simulator/batch_runner/wander_brain.h"
+
+namespace deltamap::sim {
+
+BrainFactory::BrainFactory() {
+  // Built-in brains. The Δ-mapping pipeline registers here as "delta_mapper" when it lands.
+  add("wander", &WanderBrain::create);
+}
+
+BrainFactory& BrainFactory::instance() {
+  static BrainFactory factory;
+  return factory;
+}
+
+void BrainFactory::add(const std::string& name, BrainCreator creator) {
+  creators_[name] = std::move(creator);
+}
+
+core::Result<std::unique_ptr<RobotBrain>> BrainFactory::create(const std::string& name,
+                                                               const BrainContext& context) const {
+  auto it = creators_.find(name);
+  if (it == creators_.end()) {
+    std::string known;
+    for (const auto& kv : creators_) known += (known.empty() ? "" : ", ") + kv.first;
+    return core::Status(core::StatusCode::kNotFound,
+                        "unknown brain '" + name + "' (known: " + known + ")");
+  }
+  return it->second(context);
+}
+
+std::vector<std::string> BrainFactory::names() const {
+  std::vector<std::string> out;
+  for (const auto& kv : creators_) out.push_back(kv.first);
+  return out;
+}
+
+}  // namespace deltamap::sim

@@ -1,0 +1,94 @@
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "core/grid/occupancy_grid.h"
+#include "core/grid/time_map.h"
+#include "core/types/pose2.h"
+#include "core/types/scan.h"
+#include "core/types/status.h"
+#include "simulator/batch_runner/scenario.h"
+
+namespace deltamap::sim {
+
+// How a brain sends opaque messages to its team mates (the simulated network underneath).
+class PeerLink {
+ public:
+  virtual ~PeerLink() = default;
+  // Sends to one robot (by index); false when lost or refused.
+  virtual bool send(int to, const std::uint8_t* data, std::size_t size) = 0;
+  // Sends to every other robot; returns how many copies were queued.
+  virtual int broadcast(const std::uint8_t* data, std::size_t size) = 0;
+};
+
+// Everything a brain is given when it is created.
+struct BrainContext {
+  int robot_index = 0;
+  int robot_count = 1;
+  std::string robot_name;
+  RobotRole role;
+  // Pose of the odometry frame's origin in the world: robots start localized (paper §5), so
+  // T_world_robot = T_world_odom ⊕ odometry.pose as long as odometry is exact.
+  core::Pose2 T_world_odom;
+  core::Pose2 T_robot_laser;  // laser mount
+  // The map the robot starts with (M0: the ground truth at t = 0).
+  const core::TriStateGrid* initial_map = nullptr;
+  core::TimeMapOptions time_map;
+  std::uint64_t seed = 1;
+  PeerLink* peers = nullptr;  // never null when created by the runner
+  YAML::Node options;         // the scenario's brain_options for this robot
+};
+
+// The seam between the batch runner and a robot's software: the runner feeds sensor data
+// from the simulated HAL in, and reads the velocity command, pose estimate and maps out.
+// WanderBrain is the starting policy; the Δ-mapping pipeline plugs in as another brain.
+class RobotBrain {
+ public:
+  virtual ~RobotBrain() = default;
+  // A laser scan (stamped on the robot's clock) with the latest odometry sample.
+  virtual void onScan(const core::Scan& scan, const core::Odometry& odometry) = 0;
+  // Every odometry sample (one per SIP cycle), before the scans of the same cycle.
+  virtual void onOdometry(const core::Odometry& /*odometry*/) {}
+  // A message from a team mate (robot index `from`).
+  virtual void onPeerMessage(int /*from*/, const std::uint8_t* /*data*/, std::size_t /*size*/) {}
+  // Current estimate of T_world_robot.
+  virtual core::Pose2 estimatedPose() const = 0;
+  // The velocity the robot wants now.
+  virtual void velocityCommand(double* v_mps, double* w_radps) = 0;
+  // The robot's current map and time-map (null if it keeps none).
+  virtual const core::OccupancyGrid* map() const { return nullptr; }
+  virtual const core::TimeMap* timeMap() const { return nullptr; }
+  // Told when the base reports a stall (wheels blocked).
+  virtual void onStall() {}
+};
+
+using BrainCreator =
+    std::function<core::Result<std::unique_ptr<RobotBrain>>(const BrainContext& context)>;
+
+// Creates brains by the name a scenario gives (robots[i].brain). Built-in: "wander".
+class BrainFactory {
+ public:
+  // The factory with every built-in brain registered.
+  static BrainFactory& instance();
+  // Registers (or replaces) a brain type.
+  void add(const std::string& name, BrainCreator creator);
+  bool has(const std::string& name) const { return creators_.count(name) != 0; }
+  // kNotFound naming the known brains when the name is unknown.
+  core::Result<std::unique_ptr<RobotBrain>> create(const std::string& name,
+                                                   const BrainContext& context) const;
+  std::vector<std::string> names() const;
+
+ private:
+  BrainFactory();
+  std::map<std::string, BrainCreator> creators_;
+};
+
+}  // namespace deltamap::sim

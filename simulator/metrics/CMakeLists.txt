@@ -1,0 +1,3 @@
+deltamap_library(deltamap_simulator_metrics
+  SOURCES metrics.cpp
+  PUBLIC_DEPS deltamap_simulator_world deltamap_core_grid deltamap_core_types)

@@ -1,0 +1,2 @@
+deltamap_test(batch_runner_test SOURCES batch_runner_test.cpp
+  DEPS deltamap_simulator_batch_runner yaml-cpp)

@@ -1,0 +1,225 @@
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "simulator/batch_runner/batch_runner.h"
+#include "simulator/batch_runner/robot_brain.h"
+#include "simulator/batch_runner/scenario.h"
+
+namespace deltamap::sim {
+namespace {
+
+const std::string kConfig = std::string(DELTAMAP_SOURCE_DIR) + "/config";
+
+std::string readAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string outDir(const std::string& name) {
+  const std::string d = std::string(DELTAMAP_BINARY_DIR) + "/sim_test_out/" + name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+// A short three-robot scenario with frequent forklift changes.
+Scenario shortScenario() {
+  auto s = loadScenarioFile(kConfig + "/demo.yaml");
+  EXPECT_TRUE(s.isOk()) << s.status().toString();
+  Scenario sc = *s;
+  sc.duration_s = 20.0;
+  sc.forklift.start_s = 2.0;
+  sc.forklift.period_s = 3.0;
+  sc.acceptance_period_s = 5.0;
+  return sc;
+}
+
+TEST(ScenarioTest, ShippedScenariosParse) {
+  for (const char* name : {"demo.yaml", "test1.yaml", "test2.yaml", "test3.yaml"}) {
+    auto s = loadScenarioFile(kConfig + "/" + name);
+    ASSERT_TRUE(s.isOk()) << name << ": " << s.status().toString();
+    EXPECT_EQ(s->robots.size(), 3u) << name;
+    EXPECT_EQ(s->layout.blocks.size(), 4u) << name;
+  }
+  auto t1 = loadScenarioFile(kConfig + "/test1.yaml");
+  EXPECT_DOUBLE_EQ(t1->forklift.period_s, 60.0);
+  EXPECT_EQ(t1->runs, 10);
+  auto t2 = loadScenarioFile(kConfig + "/test2.yaml");
+  EXPECT_DOUBLE_EQ(t2->forklift.period_s, 120.0);
+  EXPECT_GT(t2->duration_s, 9.0 * 3600.0);
+  auto t3 = loadScenarioFile(kConfig + "/test3.yaml");
+  const auto& r = t3->robots;
+  EXPECT_TRUE(r[0].role.delta_mapping && r[0].role.send_maps);
+  EXPECT_TRUE(!r[1].role.delta_mapping && !r[1].role.send_maps && r[1].role.receive_maps);
+  EXPECT_TRUE(!r[2].role.delta_mapping && !r[2].role.send_maps && !r[2].role.receive_maps);
+  auto demo = loadScenarioFile(kConfig + "/demo.yaml");
+  EXPECT_DOUBLE_EQ(demo->duration_s, 600.0);
+}
+
+TEST(ScenarioTest, BadScenariosGiveClearErrors) {
+  struct Case {
+    const char* yaml;
+    const char* expect;
+    bool add_robots;
+  };
+  const std::string robots = "robots: [{start: [2.5, 2.5, 0]}]\n";
+  const Case cases[] = {
+      {"duration_s: 10\n", "robots", false},
+      {"speed: 3\n", "unknown key 'speed'", true},
+      {"duration_s: -1\n", "duration_s", true},
+      {"physics_dt_s: 0.01\nodometry_period_s: 0.015\n", "odometry_period_s", true},
+      {"laser: {beam_count: 1000}\n", "beam_count", true},
+      {"laser: {colour: red}\n", "unknown key 'colour'", true},
+      {"forklift: {period_s: 0}\n", "period_s", true},
+      {"network: {loss_probability: 2}\n", "loss_probability", true},
+      {"layout: /nonexistent/layout.yaml\n", "layout", true},
+      {"encoders: {left_radius_error: 0.9}\n", "radius_error", true},
+  };
+  for (const Case& c : cases) {
+    const std::string text = std::string(c.yaml) + (c.add_robots ? robots : "");
+    auto s = parseScenario(YAML::Load(text), "");
+    ASSERT_FALSE(s.isOk()) << c.yaml;
+    EXPECT_NE(s.status().message().find(c.expect), std::string::npos)
+        << c.yaml << " -> " << s.status().message();
+  }
+  auto dup = parseScenario(
+      YAML::Load("robots: [{name: a, start: [2, 2, 0]}, {name: a, start: [3, 3, 0]}]"), "");
+  ASSERT_FALSE(dup.isOk());
+  EXPECT_NE(dup.status().message().find("duplicate"), std::string::npos);
+  auto start = parseScenario(YAML::Load("robots: [{start: [2, 2]}]"), "");
+  ASSERT_FALSE(start.isOk());
+  EXPECT_NE(start.status().message().find("start"), std::string::npos);
+}
+
+TEST(BatchRunnerTest, SameSeedGivesIdenticalOutputsDifferentSeedDoesNot) {
+  const Scenario sc = shortScenario();
+  RunnerOptions opt;
+  opt.progress = false;
+  const std::string a = outDir("det_a"), b = outDir("det_b"), c = outDir("det_c");
+  RunResult ra, rb, rc;
+  ASSERT_TRUE(runOnce(sc, 7, a, opt, &ra, nullptr).isOk());
+  ASSERT_TRUE(runOnce(sc, 7, b, opt, &rb, nullptr).isOk());
+  ASSERT_TRUE(runOnce(sc, 8, c, opt, &rc, nullptr).isOk());
+  EXPECT_GT(ra.changes, 3);
+  for (const char* f :
+       {"robot_r1.csv", "robot_r2.csv", "robot_r3.csv", "changes.csv", "changes_seen.csv",
+        "acceptance.csv", "world_truth.pgm", "robot_r1_timemap.pgm", "traces.png"}) {
+    const std::string x = readAll(a + "/" + f);
+    ASSERT_FALSE(x.empty()) << f;
+    EXPECT_EQ(x, readAll(b + "/" + f)) << f;
+  }
+  EXPECT_NE(readAll(a + "/robot_r1.csv"), readAll(c + "/robot_r1.csv"));
+  EXPECT_NE(readAll(a + "/changes.csv"), readAll(c + "/changes.csv"));
+  // 20 s at 1 Hz: header + 21 rows.
+  const std::string csv = readAll(a + "/robot_r2.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 22);
+  EXPECT_TRUE(std::filesystem::exists(a + "/robot_r1_map.yaml"));
+  EXPECT_TRUE(std::filesystem::exists(a + "/summary.yaml"));
+  auto summary = YAML::LoadFile(a + "/summary.yaml");
+  EXPECT_EQ(summary["result"]["changes"].as<int>(), ra.changes);
+  EXPECT_EQ(summary["result"]["robots"].size(), 3u);
+  for (const RobotRunResult& r : ra.robots) EXPECT_GT(r.distance_m, 3.0) << r.name;
+}
+
+TEST(BatchRunnerTest, RunScenarioWritesEq5AcrossRuns) {
+  Scenario sc = shortScenario();
+  sc.duration_s = 6.0;
+  sc.runs = 2;
+  sc.seed = 40;
+  const std::string out = outDir("multi");
+  std::vector<RunResult> results;
+  ASSERT_TRUE(runScenario(sc, out, false, &results).isOk());
+  ASSERT_EQ(results.size(), 2u);
+  EXPECT_EQ(results[1].seed, 41u);
+  EXPECT_TRUE(std::filesystem::exists(out + "/run-40/robot_r1.csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/run-41/robot_r1.csv"));
+  const std::string eq5 = readAll(out + "/localization_error_eq5.csv");
+  EXPECT_EQ(eq5.rfind("t_s,mean_error_m,contributors\n0.000,0.000000,6\n", 0), 0u) << eq5;
+  auto summary = YAML::LoadFile(out + "/summary.yaml");
+  EXPECT_EQ(summary["runs"].as<int>(), 2);
+  EXPECT_EQ(summary["per_run"].size(), 2u);
+}
+
+// A test brain: drives straight, counts what it gets and talks to its team mates.
+struct ProbeCounts {
+  int scans = 0;
+  int odometry = 0;
+  int messages = 0;
+  bool roles_ok = true;
+};
+ProbeCounts g_probe;
+
+class ProbeBrain final : public RobotBrain {
+ public:
+  explicit ProbeBrain(const BrainContext& c) : c_(c) {}
+  void onScan(const core::Scan& scan, const core::Odometry& odometry) override {
+    ++g_probe.scans;
+    last_ = odometry;
+    const std::uint8_t msg[2] = {static_cast<std::uint8_t>(c_.robot_index),
+                                 static_cast<std::uint8_t>(scan.beam_count & 0xff)};
+    if (c_.role.send_maps) c_.peers->broadcast(msg, sizeof(msg));
+  }
+  void onOdometry(const core::Odometry&) override { ++g_probe.odometry; }
+  void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override {
+    ++g_probe.messages;
+    g_probe.roles_ok = g_probe.roles_ok && size == 2 && data[0] == from && from != c_.robot_index;
+  }
+  core::Pose2 estimatedPose() const override { return c_.T_world_odom.compose(last_.pose); }
+  void velocityCommand(double* v, double* w) override {
+    *v = 0.3;
+    *w = 0.0;
+  }
+
+ private:
+  BrainContext c_;
+  core::Odometry last_;
+};
+
+TEST(BrainFactoryTest, RunnerHostsARegisteredBrain) {
+  BrainFactory::instance().add("probe", [](const BrainContext& c) {
+    return core::Result<std::unique_ptr<RobotBrain>>(std::make_unique<ProbeBrain>(c));
+  });
+  Scenario sc = shortScenario();
+  sc.duration_s = 2.0;
+  for (auto& r : sc.robots) r.brain = "probe";
+  sc.robots[2].role.send_maps = false;
+  g_probe = {};
+  RunnerOptions opt;
+  opt.progress = false;
+  opt.write_maps = false;
+  RunResult rr;
+  ASSERT_TRUE(runOnce(sc, 3, outDir("probe"), opt, &rr, nullptr).isOk());
+  EXPECT_EQ(g_probe.scans, 3 * 20);         // 10 Hz for 2 s (phases staggered, all in range)
+  EXPECT_EQ(g_probe.odometry, 3 * 20);      // one sample per 0.1 s SIP cycle
+  EXPECT_GT(g_probe.messages, 2 * 2 * 15);  // two senders, two receivers, small latency
+  EXPECT_TRUE(g_probe.roles_ok);
+  for (const RobotRunResult& r : rr.robots) {
+    EXPECT_EQ(r.final_acceptance, -1.0);  // no map
+    EXPECT_NEAR(r.distance_m, 0.3 * 2.0, 0.15);
+  }
+}
+
+TEST(BrainFactoryTest, UnknownBrainAndBlockedStartAreErrors) {
+  Scenario sc = shortScenario();
+  sc.robots[0].brain = "no_such_brain";
+  RunnerOptions opt;
+  opt.progress = false;
+  auto s = runOnce(sc, 1, outDir("bad_brain"), opt, nullptr, nullptr);
+  ASSERT_FALSE(s.isOk());
+  EXPECT_NE(s.message().find("no_such_brain"), std::string::npos);
+  EXPECT_NE(s.message().find("wander"), std::string::npos);
+  sc = shortScenario();
+  sc.robots[1].start = {10.0, 10.0, 0.0};  // inside a storage block
+  s = runOnce(sc, 1, outDir("bad_start"), opt, nullptr, nullptr);
+  ASSERT_FALSE(s.isOk());
+  EXPECT_NE(s.message().find("obstacle"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace deltamap::sim

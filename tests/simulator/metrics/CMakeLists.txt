@@ -1,0 +1,1 @@
+deltamap_test(metrics_test SOURCES metrics_test.cpp DEPS deltamap_simulator_metrics)

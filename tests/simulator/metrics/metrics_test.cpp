@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "simulator/metrics/metrics.h"
+#include "simulator/world/world.h"
+
+namespace deltamap::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+TEST(MetricsTest, LocalizationErrorIsEq4) {
+  EXPECT_DOUBLE_EQ(localizationError({1.0, 2.0, 0.3}, {4.0, 6.0, -2.0}), 5.0);
+  EXPECT_DOUBLE_EQ(localizationError({1.0, 2.0, 0.3}, {1.0, 2.0, 3.0}), 0.0);  // heading ignored
+}
+
+TEST(AveragedSeriesTest, AveragesOverRobotsAndRunsLikeEq5) {
+  AveragedSeries s;
+  // Two runs, three robots, two samples: eq. 5 = (1/r) Σ_runs Σ_robots e / n.
+  const double e[2][3][2] = {{{0.1, 0.4}, {0.2, 0.5}, {0.3, 0.6}},
+                             {{0.0, 1.0}, {0.6, 1.0}, {0.6, 1.0}}};
+  for (int run = 0; run < 2; ++run) {
+    for (int robot = 0; robot < 3; ++robot) {
+      for (int k = 0; k < 2; ++k) s.add(k, k * 10.0, e[run][robot][k]);
+    }
+  }
+  ASSERT_EQ(s.size(), 2);
+  EXPECT_NEAR(s.mean(0), ((0.1 + 0.2 + 0.3) / 3 + (0.0 + 0.6 + 0.6) / 3) / 2, 1e-12);
+  EXPECT_NEAR(s.mean(1), ((0.4 + 0.5 + 0.6) / 3 + 1.0) / 2, 1e-12);
+  EXPECT_EQ(s.count(1), 6);
+  EXPECT_EQ(s.time(1), 10.0);
+  EXPECT_EQ(s.toCsv("e"), "t_s,e,contributors\n0.000,0.300000,6\n10.000,0.750000,6\n");
+}
+
+TEST(MetricsTest, SegmentRectIntersection) {
+  const RectM r{2.0, 2.0, 1.0, 1.0};
+  EXPECT_TRUE(segmentHitsRect(0.0, 2.5, 5.0, 2.5, r, 0.0));    // through
+  EXPECT_TRUE(segmentHitsRect(0.0, 2.5, 2.01, 2.5, r, 0.0));   // ends inside
+  EXPECT_FALSE(segmentHitsRect(0.0, 2.5, 1.9, 2.5, r, 0.0));   // stops short
+  EXPECT_TRUE(segmentHitsRect(0.0, 2.5, 1.96, 2.5, r, 0.05));  // within the margin
+  EXPECT_FALSE(segmentHitsRect(0.0, 0.0, 5.0, 1.0, r, 0.0));   // passes below
+  EXPECT_TRUE(segmentHitsRect(2.5, 0.0, 2.5, 9.0, r, 0.0));    // vertical
+  EXPECT_FALSE(segmentHitsRect(3.5, 0.0, 3.5, 9.0, r, 0.0));
+}
+
+core::Scan fanScan(double range_m) {
+  core::Scan s;
+  s.beam_count = 181;
+  s.angle_min_rad = -kPi / 2;
+  s.angle_increment_rad = kPi / 180;
+  s.range_max_m = 8.0;
+  for (int i = 0; i < s.beam_count; ++i) s.ranges_m[i] = static_cast<float>(range_m);
+  return s;
+}
+
+TEST(ChangeObserverTest, RecordsFirstSightingOfEachChange) {
+  ChangeObserver obs;
+  MapChange a;
+  a.slot = 3;
+  a.area = {5.0, -0.5, 1.0, 1.0};  // straight ahead of a laser at the origin facing +x
+  MapChange b;
+  b.slot = 4;
+  b.area = {-6.0, -0.5, 1.0, 1.0};  // behind it
+  obs.addChange(0, a);
+  obs.addChange(1, b);
+  obs.onScan({0, 0, 0}, fanScan(3.0), 100);  // ranges too short to reach slot 3
+  EXPECT_EQ(obs.seenCount(), 0);
+  obs.onScan({0, 0, 0}, fanScan(5.2), 200);
+  EXPECT_EQ(obs.seenAt()[0], 200);
+  EXPECT_EQ(obs.seenAt()[1], -1);
+  obs.onScan({0, 0, 0}, fanScan(7.0), 300);  // already seen: time kept
+  EXPECT_EQ(obs.seenAt()[0], 200);
+  obs.onScan({0, 0, kPi}, fanScan(5.5), 400);  // turned around
+  EXPECT_EQ(obs.seenAt()[1], 400);
+  EXPECT_EQ(obs.seenCount(), 2);
+}
+
+TEST(ChangeObserverTest, OverflowBeamsSeeThroughAndLaterChangeSupersedes) {
+  ChangeObserver obs;
+  MapChange a;
+  a.slot = 7;
+  a.area = {4.0, -0.5, 1.0, 1.0};
+  obs.addChange(0, a);
+  obs.addChange(1, a);  // the same slot changed again before anyone looked
+  core::Scan s = fanScan(0.0);
+  for (int i = 0; i < s.beam_count; ++i) s.flags[i] = core::kBeamOverflow;  // no return: 8 m
+  obs.onScan({0, 0, 0}, s, 50);
+  EXPECT_EQ(obs.seenAt()[0], -1);  // superseded
+  EXPECT_EQ(obs.seenAt()[1], 50);
+  s = fanScan(9.0);
+  for (int i = 0; i < s.beam_count; ++i) s.flags[i] = core::kBeamInvalid;
+  MapChange c;
+  c.slot = 8;
+  c.area = {2.0, -0.5, 1.0, 1.0};
+  obs.addChange(2, c);
+  obs.onScan({0, 0, 0}, s, 60);  // invalid beams see nothing
+  EXPECT_EQ(obs.seenAt()[2], -1);
+}
+
+TEST(MetricsTest, MapAcceptanceAgainstGroundTruth) {
+  Layout layout;
+  layout.width_m = 4.0;
+  layout.height_m = 4.0;
+  layout.resolution_m = 0.1;
+  layout.outer_wall_thickness_m = 0.2;
+  layout.extra_slots.push_back({{1.0, 1.0, 1.0, 1.0}, true});
+  auto world = World::create(layout, 1);
+  ASSERT_TRUE(world.isOk());
+  core::OccupancyGrid map(world->geometry(), core::OccupancyGridOptions{});
+  ASSERT_TRUE(map.fromTriState(world->truth()).isOk());
+  core::TriStateGrid scratch;
+  auto same = mapAcceptance(map, world->truth(), &scratch);
+  ASSERT_TRUE(same.isOk());
+  EXPECT_DOUBLE_EQ(same->index(), 1.0);
+  EXPECT_EQ(same->agree, world->geometry().cellCount());
+  world->setSlotFilled(0, false);  // 100 cells now disagree
+  auto changed = mapAcceptance(map, world->truth(), &scratch);
+  ASSERT_TRUE(changed.isOk());
+  EXPECT_EQ(changed->disagree, 100);
+  EXPECT_NEAR(changed->index(), 1.0 - 100.0 / 1600.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace deltamap::sim
