@@ -4,8 +4,10 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <thread>
 #include <vector>
 
@@ -17,6 +19,25 @@
 #include "hal/lcm/lcm_link.h"
 #include "hal/lcm/lcm_mobile_base.h"
 #include "tests/lcmtypes/sample_messages.h"
+
+// Counts C++ heap allocations (operator new) while enabled, for the steady-state tests below.
+// LCM's own C internals (malloc in memq://) are not counted: they are the transport's, not ours.
+namespace {
+std::atomic<bool> g_count_allocations{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+// GCC 12 misreads the inlined malloc/free pair of a replaced operator new/delete as mismatched.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace deltamap::hal {
 namespace {
@@ -351,6 +372,75 @@ TEST(LcmClockTest, RefusesClockMessagesFromRobots) {
   ASSERT_GT(lcm.handleTimeout(1000), 0);
   EXPECT_FALSE((*clock)->hasTime());
   EXPECT_EQ((*clock)->linkStats().invalid, 1u);
+}
+
+// Runs f with allocation counting on and returns the number of operator new calls.
+template <typename F>
+long allocationsDuring(F&& f) {
+  g_allocations = 0;
+  g_count_allocations = true;
+  f();
+  g_count_allocations = false;
+  return g_allocations.load();
+}
+
+TEST(LcmHalAllocationTest, CounterSeesAnAllocation) {
+  std::size_t size = 0;
+  EXPECT_GE(allocationsDuring([&size] {
+              std::vector<int> v(1000, 1);
+              size = v.size();
+            }),
+            1);
+  EXPECT_EQ(size, 1000u);
+}
+
+TEST(LcmHalAllocationTest, SteadyStateScanOdometryCommandAndClockAllocateNothing) {
+  ::lcm::LCM lcm("memq://");
+  auto clock = LcmClock::create(&lcm, robotOptions());
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  auto base = LcmMobileBase::create(&lcm, robotOptions(), clock->get());
+  ASSERT_TRUE(clock.isOk() && scanner.isOk() && base.isOk());
+  RawPublisher scan_out(&lcm, (*scanner)->channel(), 4096);
+  RawPublisher odom_out(&lcm, (*base)->odometryChannel(), 256);
+  RawPublisher clock_out(&lcm, (*clock)->channel(), 256);
+  deltamap::laser_scan_t scan_msg = deltamap::testing::sampleLaserScan(kRobot, 0);
+  deltamap::odometry_t odom_msg = deltamap::testing::sampleOdometry(kRobot, 0);
+  deltamap::sim_clock_t clock_msg = deltamap::testing::sampleSimClock(0, 0);
+  core::Scan scan;
+  core::Odometry odometry;
+  bool all_ok = true;
+  auto cycle = [&](std::int64_t seq) {
+    scan_msg.header.seq = odom_msg.header.seq = clock_msg.header.seq = seq;
+    clock_msg.sim_time_us = clock_msg.header.stamp_us = 1000 * seq;
+    all_ok &= clock_out.publish(clock_msg).isOk();
+    all_ok &= scan_out.publish(scan_msg).isOk();
+    all_ok &= odom_out.publish(odom_msg).isOk();
+    for (int i = 0; i < 3; ++i) all_ok &= lcm.handleTimeout(1000) > 0;
+    all_ok &= (*scanner)->next(&scan, 0).isOk();
+    all_ok &= (*base)->next(&odometry, 0).isOk();
+    all_ok &= (*base)->command(0.2, 0.1).isOk();
+  };
+  cycle(0);  // warm-up: first-use statics
+  const long allocations = allocationsDuring([&] {
+    for (int seq = 1; seq <= 20; ++seq) cycle(seq);
+  });
+  EXPECT_TRUE(all_ok);
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ((*scanner)->stats().scans, 21u);
+  EXPECT_EQ((*clock)->now(), 20000);
+}
+
+TEST(LcmHalAllocationTest, CheckedDecodeIntoReservedTilesAllocatesNothing) {
+  std::vector<std::uint8_t> bytes = encode(deltamap::testing::sampleMapTiles());
+  deltamap::map_tiles_t tiles{};
+  reserveMessage(&tiles);
+  ASSERT_TRUE(checkedDecode(bytes.data(), bytes.size(), &tiles).isOk());  // warm-up
+  bool ok = true;
+  const long allocations = allocationsDuring([&] {
+    for (int i = 0; i < 10; ++i) ok &= checkedDecode(bytes.data(), bytes.size(), &tiles).isOk();
+  });
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(allocations, 0);
 }
 
 }  // namespace
