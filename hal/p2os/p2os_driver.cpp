@@ -260,15 +260,22 @@ core::Status P2osDriver::connect() {
   return core::Status::ok();
 }
 
-void P2osDriver::handlePacket(const p2os::PacketView& packet) {
-  last_packet_us_ = clock_->now();
+bool P2osDriver::handlePacket(const p2os::PacketView& packet) {
   const std::uint8_t type = packet.type();
+  if (type <= p2os::kSync2) {
+    // A SYNC echo while connected: the robot lost the session (reset, power cycle) and is
+    // answering our PULSE as SYNC0. Only a new handshake helps.
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    ++counters_.session_losses;
+    return false;
+  }
+  last_packet_us_ = clock_->now();
   if (p2os::isSipType(type)) {
     p2os::Sip sip;
     if (p2os::parseSip(packet.data, packet.size, &sip) != p2os::CodecStatus::kOk) {
       std::lock_guard<std::mutex> lock(state_mutex_);
       ++counters_.sip_errors;
-      return;
+      return true;
     }
     core::Odometry odometry;
     odometry.stamp_us = last_packet_us_;
@@ -300,7 +307,7 @@ void P2osDriver::handlePacket(const p2os::PacketView& packet) {
       std::lock_guard<std::mutex> lock(state_mutex_);
       ++counters_.odometry_dropped;
     }
-    return;
+    return true;
   }
   std::lock_guard<std::mutex> lock(state_mutex_);
   if (type == p2os::kTypeConfig) {
@@ -312,6 +319,7 @@ void P2osDriver::handlePacket(const p2os::PacketView& packet) {
   } else {
     ++counters_.other_packets;
   }
+  return true;
 }
 
 void P2osDriver::markDisconnected() {
@@ -346,14 +354,15 @@ void P2osDriver::run() {
 
     readSome(options_.poll_slice_us);
     p2os::PacketView packet;
-    while (parser_.next(&packet)) handlePacket(packet);
+    bool session_alive = true;
+    while (session_alive && parser_.next(&packet)) session_alive = handlePacket(packet);
     {
       std::lock_guard<std::mutex> lock(state_mutex_);
       parser_counters_ = parser_.counters();
     }
     const core::TimestampUs now = clock_->now();
-    if (port_vanished_ || now - last_packet_us_ > options_.link_timeout_us) {
-      {
+    if (!session_alive || port_vanished_ || now - last_packet_us_ > options_.link_timeout_us) {
+      if (session_alive) {
         std::lock_guard<std::mutex> lock(state_mutex_);
         ++stats_.timeouts;
       }

@@ -49,6 +49,7 @@ struct P2osCounters {
   std::uint64_t sips = 0;
   std::uint64_t sip_errors = 0;             // checksum-valid SIPs that failed to decode
   std::uint64_t other_packets = 0;          // valid packets of other types while connected
+  std::uint64_t session_losses = 0;         // SYNC echoes while connected: the robot had reset
   std::uint64_t discontinuities = 0;        // odometry re-anchored on an implausible step
   std::uint64_t stale_sessions_closed = 0;  // CLOSE sent to a robot still open
   std::uint64_t sync_timeouts = 0;
@@ -115,7 +116,8 @@ class P2osDriver final : public MobileBase {
   bool sendInt(std::uint8_t command, int value);
   bool sendPacket(const std::uint8_t* data, std::size_t size);
   bool sendSetPoint(const SetPoint& set_point);
-  void handlePacket(const p2os::PacketView& packet);
+  // Processes one packet while connected; false when it shows the session is gone.
+  bool handlePacket(const p2os::PacketView& packet);
   void run();
   void markDisconnected();
   void sleepFor(std::int64_t us);

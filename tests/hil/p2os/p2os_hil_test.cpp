@@ -399,6 +399,19 @@ TEST(P2osHilTest, ResetMidStreamRecoversWithContinuousOdometry) {
   EXPECT_NEAR(core::normalizeAngle(last.pose.theta_rad - truth.theta_rad), 0.0, 0.01);
 }
 
+TEST(P2osHilTest, ResetWhileIdleIsDetectedFromPulseEchoes) {
+  Rig rig;
+  hal::P2osDriver& driver = rig.makeDriver();
+  ASSERT_TRUE(driver.start().isOk());
+  rig.collect(0.2);
+  rig.emulator_->resetToPowerOn();  // an idle driver only sends PULSE, which is SYNC0
+  ASSERT_TRUE(waitFor([&] { return driver.counters().session_losses >= 1; }));
+  ASSERT_TRUE(waitFor([&] { return driver.status().connected && rig.emulator_->isOpen(); }));
+  EXPECT_EQ(rig.emulator_->counters().sessions_opened, 2u);
+  const auto samples = rig.collect(0.3);  // continuity checked per step
+  EXPECT_GT(samples.size(), 5u);
+}
+
 TEST(P2osHilTest, ShutdownSendsStopDisableClose) {
   Rig rig;
   hal::P2osDriver& driver = rig.makeDriver();
@@ -512,7 +525,7 @@ TEST(P2osHilTest, ToolDrivesForAWhileThenStops) {
   ASSERT_TRUE(WIFEXITED(wstatus)) << err;
   EXPECT_EQ(WEXITSTATUS(wstatus), 0) << err;
   EXPECT_GT(rig.model_.pose().x_m, 0.05);
-  EXPECT_FALSE(rig.emulator_->isOpen());
+  ASSERT_TRUE(waitFor([&] { return !rig.emulator_->isOpen(); }));
   expectShutdownSequence(rig.emulator_->receivedCommands());
 }
 
