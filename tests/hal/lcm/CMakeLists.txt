@@ -9,3 +9,8 @@ deltamap_test(lcm_hal_test
   DEPS deltamap_hal_lcm
   LABELS hal lcm
   TIMEOUT 60)
+
+deltamap_test(tile_batch_test
+  SOURCES tile_batch_test.cpp
+  DEPS deltamap_hal_lcm
+  LABELS hal lcm)
