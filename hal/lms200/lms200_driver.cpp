@@ -240,8 +240,9 @@ core::Status Lms200Driver::detectBaud() {
     if (!port_->setBaud(baud).isOk()) continue;  // the adapter cannot do this rate
     sleepFor(options_.baud_settle_us);
     // 0x20 0x25 is harmless and stops a running stream (Player's probe).
-    // Two tries at the configured rate: a stream in flight can spoil the first reply.
-    const int tries = baud == options_.baud ? 2 : 1;
+    // Two tries at the configured and the power-on rate (a stream in flight or a damaged
+    // reply can spoil the first), one elsewhere to keep the search short.
+    const int tries = baud == options_.baud || baud == 9600 ? 2 : 1;
     core::Status status = simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, tries);
     if (status.isOk()) {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   std::string units = "mm";
   long count = 0;
   bool csv = false;
-  double wait_s = 5.0;
+  double wait_s = 10.0;
   bool emulate = false;
   app.add_option("--port", port_path, "serial device of the laser, e.g. /dev/ttyUSB0");
   app.add_option("--baud", baud, "line rate to run at: 9600, 19200, 38400 or 500000")
