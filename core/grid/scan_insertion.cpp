@@ -51,18 +51,17 @@ void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, Tim
     g = time_map->accumulator();
   }
   std::uint8_t* marks = marks_.data();
-  // Marked cells come in dense runs (near the laser every cell of the sector is crossed), so
-  // the window is scanned in 8-cell chunks; an empty chunk costs one load and a compare.
-  auto applyCell = [&](std::int64_t i) {
-    const std::uint8_t m = marks[i];
-    if (m == 0) return;
-    marks[i] = 0;
+  auto applyOne = [&](std::int64_t i, std::uint8_t m) {
     if constexpr (kOccupancy) {
       const int v = occ[i] + delta[m];
       occ[i] = static_cast<std::int16_t>(v < lo ? lo : (v > hi ? hi : v));
     }
     if constexpr (kTimeMap) stamps[i] = g;
   };
+  // Marked cells come in dense runs (near the laser every cell of the sector is crossed), so
+  // the window is scanned in 8-cell chunks: an empty chunk costs a load and a compare, a full
+  // one is updated without branches, a partial one cell by cell.
+  constexpr std::uint64_t kLow = 0x0101010101010101ULL, kHigh = 0x8080808080808080ULL;
   for (int y = window.y0; y < window.y1; ++y) {
     const std::int64_t row = y * width;
     std::int64_t i = row + window.x0;
@@ -71,10 +70,128 @@ void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, Tim
       std::uint64_t chunk;
       std::memcpy(&chunk, marks + i, sizeof(chunk));
       if (chunk == 0) continue;
-      for (int j = 0; j < 8; ++j) applyCell(i + j);
+      std::memset(marks + i, 0, 8);
+      if (((chunk - kLow) & ~chunk & kHigh) == 0) {  // no zero byte: all 8 cells marked
+        if constexpr (kOccupancy) {
+          for (int j = 0; j < 8; ++j) {
+            const std::uint8_t m = static_cast<std::uint8_t>(chunk >> (8 * j));
+            const int v = occ[i + j] + (m == 2 ? delta[2] : delta[1]);
+            occ[i + j] = static_cast<std::int16_t>(v < lo ? lo : (v > hi ? hi : v));
+          }
+        }
+        if constexpr (kTimeMap) {
+          for (int j = 0; j < 8; ++j) stamps[i + j] = g;
+        }
+      } else {
+        for (int j = 0; j < 8; ++j) {
+          const std::uint8_t m = static_cast<std::uint8_t>(chunk >> (8 * j));
+          if (m != 0) applyOne(i + j, m);
+        }
+      }
     }
-    for (; i < end; ++i) applyCell(i);
+    for (; i < end; ++i) {
+      const std::uint8_t m = marks[i];
+      if (m == 0) continue;
+      marks[i] = 0;
+      applyOne(i, m);
+    }
   }
+}
+
+void ScanInserter::traceClipped(double x0, double y0, double x1, double y1,
+                                const detail::SegmentMarker& marker, CellWindow* win) {
+  detail::GridSegment seg;
+  seg.x0 = x0;
+  seg.y0 = y0;
+  seg.x1 = x1;
+  seg.y1 = y1;
+  const double w = geometry_.width(), h = geometry_.height();
+  const bool inside =
+      x0 >= 0.0 && y0 >= 0.0 && x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h && x1 < w && y1 < h;
+  if (!inside && !detail::clipToGrid(geometry_, &seg)) return;
+  marker.mark(seg, win);
+}
+
+void ScanInserter::planSector(int first, int last, double increment, bool ccw, double ox,
+                              double oy) {
+  const int n = last - first;  // angular span n * increment <= 2π/3
+  if (n < 2) return;
+  // Radius within which every cell fully inside the sector is crossed by some beam: beams
+  // reach that far, and a unit cell within R subtends more than 2 asin(0.5 / R) > increment.
+  double radius = beam_len_[first];
+  for (int k = first; k <= last; ++k) radius = std::min(radius, beam_len_[k]);
+  radius = std::min(radius - 0.01, 0.999 * 0.5 / std::sin(0.5 * increment));
+  constexpr double kSqrt2 = 1.41421356237309505;
+  const double split_to = radius - kSqrt2 - 0.01;  // cells touched before this are inside R
+  if (split_to < 6.0) return;
+  const int lo = ccw ? first : last, hi = ccw ? last : first;
+  bool any = false;
+  for (int k = first + 1; k < last; ++k) {
+    // A beam at angle alpha from the nearer sector edge is farther than sqrt(2) cells from both
+    // edge lines beyond sqrt(2) / sin(alpha): from there on every cell it touches is in the
+    // sector.
+    const double alpha = std::min(k - first, last - k) * increment;
+    const double split_from = kSqrt2 / std::sin(alpha) + 0.01;
+    if (split_from < split_to) {
+      split_from_[k] = split_from;
+      split_to_[k] = split_to;
+      any = true;
+    }
+  }
+  if (!any) return;
+  last_filled_cells_ +=
+      fillSector(ox, oy, beam_ux_[lo], beam_uy_[lo], beam_ux_[hi], beam_uy_[hi], radius);
+}
+
+std::int64_t ScanInserter::fillSector(double ox, double oy, double lo_x, double lo_y, double hi_x,
+                                      double hi_y, double radius) {
+  // Marks every cell lying entirely (with a 1e-6 cell margin) inside the disc of `radius`
+  // around (ox, oy) and inside the cone between the directions lo (counter-clockwise) to hi.
+  // The set is convex, so a cell is inside when its four corners are: per row, intersect the
+  // intervals the region cuts from the row's lower and upper lines.
+  constexpr double kMargin = 1e-6;
+  const int width = geometry_.width(), height = geometry_.height();
+  auto interval = [&](double c, double* l, double* u) {
+    const double dy = c - oy;
+    const double d2 = radius * radius - dy * dy;
+    if (d2 <= 0.0) return false;
+    const double hw = std::sqrt(d2);
+    *l = ox - hw;
+    *u = ox + hw;
+    // cross(lo, p - o) >= 0
+    if (lo_y > 0.0) {
+      *u = std::min(*u, ox + lo_x * dy / lo_y);
+    } else if (lo_y < 0.0) {
+      *l = std::max(*l, ox + lo_x * dy / lo_y);
+    } else if (lo_x * dy < 0.0) {
+      return false;
+    }
+    // cross(p - o, hi) >= 0
+    if (hi_y > 0.0) {
+      *l = std::max(*l, ox + hi_x * dy / hi_y);
+    } else if (hi_y < 0.0) {
+      *u = std::min(*u, ox + hi_x * dy / hi_y);
+    } else if (hi_x * dy > 0.0) {
+      return false;
+    }
+    return *l < *u;
+  };
+  const int y_begin = std::max(0, static_cast<int>(std::floor(oy - radius)));
+  const int y_end = std::min(height - 1, static_cast<int>(std::floor(oy + radius)));
+  std::int64_t filled = 0;
+  for (int cy = y_begin; cy <= y_end; ++cy) {
+    double l0, u0, l1, u1;
+    if (!interval(cy, &l0, &u0) || !interval(cy + 1.0, &l1, &u1)) continue;
+    const double l = std::max(l0, l1) + kMargin, u = std::min(u0, u1) - kMargin;
+    if (!(l < u) || u < 1.0 || l > width) continue;
+    const int x_begin = std::max(0, static_cast<int>(std::ceil(l)));
+    const int x_end = std::min(width - 1, static_cast<int>(std::floor(u)) - 1);
+    if (x_begin > x_end) continue;
+    std::memset(marks_.data() + static_cast<std::int64_t>(cy) * width + x_begin, 1,
+                static_cast<std::size_t>(x_end - x_begin + 1));
+    filled += x_end - x_begin + 1;
+  }
+  return filled;
 }
 
 void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, OccupancyGrid* grid,
@@ -106,42 +223,71 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
   CellWindow win{width, height, 0, 0};
   const detail::SegmentMarker marker(width, height, marks_.data());
   hit_count_ = 0;
+  last_filled_cells_ = 0;
+
+  // Pass 1: which beams are traced, their direction in the grid frame and length in cells.
   for (int i = 0; i < beams; ++i) {
     const std::uint8_t flags = scan.flags[i];
     const double r = scan.ranges_m[i];
-    double range_m;
-    bool is_hit;
+    beam_state_[i] = kSkip;
+    split_from_[i] = 0.0;
     if (flags & (kBeamInvalid | kBeamDazzle)) {
       ++skipped_beams_;
       continue;
     }
+    double range_m;
     if (scan.hasReturn(i)) {
       range_m = r;
-      is_hit = true;
+      beam_state_[i] = kHit;
     } else if ((flags & kBeamOverflow) || r >= scan.range_max_m) {
       if (options_.max_free_range_m <= 0.0) {
         ++skipped_beams_;
         continue;
       }
       range_m = options_.max_free_range_m;
-      is_hit = false;
+      beam_state_[i] = kFree;
     } else {  // below range_min or NaN
       ++skipped_beams_;
       continue;
     }
-    const double dxg = (cr * beam_cos_[i] - sr * beam_sin_[i]) * range_m * inv_res;
-    const double dyg = (sr * beam_cos_[i] + cr * beam_sin_[i]) * range_m * inv_res;
-    const double ex = ox + dxg, ey = oy + dyg;
-    detail::GridSegment seg;
-    seg.x0 = ox;
-    seg.y0 = oy;
-    seg.x1 = ex;
-    seg.y1 = ey;
-    const bool inside = ox >= 0.0 && oy >= 0.0 && ex >= 0.0 && ey >= 0.0 && ox < width &&
-                        oy < height && ex < width && ey < height;
-    if (!inside && !detail::clipToGrid(geometry_, &seg)) continue;
-    marker.mark(seg, &win);
-    if (is_hit) {
+    beam_ux_[i] = cr * beam_cos_[i] - sr * beam_sin_[i];
+    beam_uy_[i] = sr * beam_cos_[i] + cr * beam_sin_[i];
+    beam_len_[i] = range_m * inv_res;
+  }
+
+  // Pass 2: near the laser the beams of a run of consecutive traced beams overlap; the cells
+  // every one of them must cross are filled directly and the beams traced only where they
+  // leave that region (see fillSector).
+  const double increment = std::abs(scan.angle_increment_rad);
+  if (increment > 0.0 && increment < 0.5) {
+    const int chunk = std::max(2, static_cast<int>((2.0 * M_PI / 3.0) / increment));
+    int i = 0;
+    while (i < beams) {
+      if (beam_state_[i] == kSkip) {
+        ++i;
+        continue;
+      }
+      int j = i;
+      while (j + 1 < beams && beam_state_[j + 1] != kSkip) ++j;
+      for (int a = i; a < j; a += chunk) {
+        planSector(a, std::min(j, a + chunk), increment, scan.angle_increment_rad > 0.0, ox, oy);
+      }
+      i = j + 1;
+    }
+  }
+
+  // Pass 3: trace (whole beams, or the parts outside the filled sector), note the hits.
+  for (int i = 0; i < beams; ++i) {
+    if (beam_state_[i] == kSkip) continue;
+    const double ux = beam_ux_[i], uy = beam_uy_[i], len = beam_len_[i];
+    const double ex = ox + ux * len, ey = oy + uy * len;
+    if (split_from_[i] > 0.0) {
+      traceClipped(ox, oy, ox + ux * split_from_[i], oy + uy * split_from_[i], marker, &win);
+      traceClipped(ox + ux * split_to_[i], oy + uy * split_to_[i], ex, ey, marker, &win);
+    } else {
+      traceClipped(ox, oy, ex, ey, marker, &win);
+    }
+    if (beam_state_[i] == kHit) {
       const double fx = std::floor(ex), fy = std::floor(ey);
       if (fx >= 0.0 && fy >= 0.0 && fx < width && fy < height) {
         hit_cells_[hit_count_++] = static_cast<std::int64_t>(fy) * width + static_cast<int>(fx);

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/grid/occupancy_grid.h"
+#include "core/grid/segment_marker.h"
 #include "core/grid/time_map.h"
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
@@ -44,8 +45,18 @@ class ScanInserter {
   std::uint64_t rejectedScans() const { return rejected_scans_; }
   // Beams skipped (invalid, dazzled, too short, NaN, or no return with max_free_range_m = 0).
   std::uint64_t skippedBeams() const { return skipped_beams_; }
+  // Cells of the last scan marked by the sector fill rather than by tracing (a statistic).
+  std::int64_t lastFilledCells() const { return last_filled_cells_; }
 
  private:
+  // Marks the cells of a grid-coordinate segment, clipped to the grid.
+  void traceClipped(double x0, double y0, double x1, double y1, const detail::SegmentMarker& marker,
+                    CellWindow* win);
+  // Beams first..last (consecutive, all traced, span <= 2π/3): fills the cells they all cross
+  // near the laser and marks which beams need tracing only outside that sector.
+  void planSector(int first, int last, double increment, bool ccw, double ox, double oy);
+  std::int64_t fillSector(double ox, double oy, double lo_x, double lo_y, double hi_x, double hi_y,
+                          double radius);
   // Applies the marks of the scan window to the grid / time-map and clears them.
   template <bool kOccupancy, bool kTimeMap>
   void applyMarks(const CellWindow& window, OccupancyGrid* grid, TimeMap* time_map);
@@ -57,6 +68,16 @@ class ScanInserter {
   std::vector<std::uint8_t> marks_;
   std::array<std::int64_t, kMaxBeams> hit_cells_{};  // grid linear indices of this scan's hits
   int hit_count_ = 0;
+  // Per beam of the current scan: state, unit direction in the grid frame, length in cells,
+  // and, when split_from_ > 0, the stretch [split_from_, split_to_] (cells) left to the fill.
+  enum : std::uint8_t { kSkip = 0, kFree = 1, kHit = 2 };
+  std::array<std::uint8_t, kMaxBeams> beam_state_{};
+  std::array<double, kMaxBeams> beam_ux_{};
+  std::array<double, kMaxBeams> beam_uy_{};
+  std::array<double, kMaxBeams> beam_len_{};
+  std::array<double, kMaxBeams> split_from_{};
+  std::array<double, kMaxBeams> split_to_{};
+  std::int64_t last_filled_cells_ = 0;
   // Beam directions in the laser frame, cached for the last scan layout seen.
   std::array<double, kMaxBeams> beam_cos_{};
   std::array<double, kMaxBeams> beam_sin_{};

@@ -85,15 +85,19 @@ class SegmentMarker {
     const double slope = db / da;
     const double a_first = kSign > 0 ? ca0 + 1.0 : static_cast<double>(ca0);
     // The minor coordinate at successive boundaries, in 32.32 fixed point: one integer add per
-    // boundary. Its error stays below n * 2^-33 + 2^-37 cells, far inside the 2^-12 band
+    // boundary (conversions truncate). Its error stays below n * 2^-32 + 2^-36 cells, far
+    // inside the 2^-12 band
     // around integers where the exact computation takes over.
     constexpr double kOne = 4294967296.0;  // 2^32
-    std::int64_t b_fixed = std::llround((b0 + (a_first - a0) * slope) * kOne);
-    const std::int64_t step_fixed = std::llround(kSign * slope * kOne);
+    std::int64_t b_fixed = static_cast<std::int64_t>((b0 + (a_first - a0) * slope) * kOne);
+    const std::int64_t step_fixed = static_cast<std::int64_t>(kSign * slope * kOne);
     constexpr std::uint32_t kBand = 1u << 20;  // 2^-12 cells
-    // Cell (ca, cb) lives at ca * major_stride + cb * minor_stride; the pair either side of
-    // boundary k starts at min(ca0 + k*kSign, ca0 + (k+1)*kSign) along the major axis.
-    std::uint8_t* base = marks_ + (kSign > 0 ? ca0 : ca0 - 1) * major_stride;
+    // Cell (ca, cb) lives at ca * major_stride + cb * minor_stride. Columns (x-major): the pair
+    // either side of boundary k, adjacent bytes of one row, starts at
+    // min(ca0 + k*kSign, ca0 + (k+1)*kSign). Rows (y-major): the row before boundary k gets
+    // its entry and exit columns (one cache line), the last row is finished after the loop.
+    std::uint8_t* base = marks_ + (kSign > 0 || !kXMajor ? ca0 : ca0 - 1) * major_stride;
+    int prev = cb0;
     for (int k = 0; k < n; ++k, b_fixed += step_fixed) {
       const std::uint32_t frac = static_cast<std::uint32_t>(b_fixed);
       int r;
@@ -110,8 +114,12 @@ class SegmentMarker {
         std::memcpy(p, &two, sizeof(two));
       } else {
         p[0] = 1;
-        p[major_stride] = 1;
+        p[prev - r] = 1;
+        prev = r;
       }
+    }
+    if constexpr (!kXMajor) {  // the last row: from the last boundary's column to the end cell
+      marks_[static_cast<std::int64_t>(ca1) * major_stride + prev] = 1;
     }
   }
 

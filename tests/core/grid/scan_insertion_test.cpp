@@ -67,11 +67,13 @@ Scan makeScan(int beams, double angle_min, double inc, double range_max) {
 }
 
 // The obvious implementation: trace every usable beam with traverseRay, collect the set of
-// crossed cells and the set of hit cells, then apply one update per cell.
+// crossed cells and the set of hit cells, then apply one update per cell. *touched receives
+// the bounding box of the cells updated.
 void naiveInsert(const Pose2& pose, const Scan& scan, double max_free_range_m, OccupancyGrid* grid,
-                 TimeMap* tm, std::set<std::int64_t>* touched) {
+                 TimeMap* tm, CellWindow* touched) {
   const GridGeometry& g = grid != nullptr ? grid->geometry() : tm->geometry();
-  std::set<std::int64_t> crossed, hits;
+  std::vector<std::uint8_t> state(static_cast<std::size_t>(g.cellCount()), 0);
+  std::vector<std::int64_t> cells;
   for (int i = 0; i < scan.beam_count; ++i) {
     if (scan.flags[i] & (kBeamInvalid | kBeamDazzle)) continue;
     double r;
@@ -89,22 +91,32 @@ void naiveInsert(const Pose2& pose, const Scan& scan, double max_free_range_m, O
     const double a = scan.angle(i);
     pose.transformPoint(r * std::cos(a), r * std::sin(a), &ex, &ey);
     traverseRay(g, pose.x_m, pose.y_m, ex, ey, [&](int cx, int cy) {
-      crossed.insert(g.linear({cx, cy}));
+      const std::int64_t k = g.linear({cx, cy});
+      if (state[k] == 0) cells.push_back(k);
+      state[k] = std::max<std::uint8_t>(state[k], 1);
     });
     const CellIndex c = g.worldToCell(ex, ey);
-    if (hit && g.contains(c)) hits.insert(g.linear(c));
-  }
-  for (std::int64_t i : crossed) {
-    if (hits.count(i) == 0) {
-      if (grid) grid->applyMiss(i);
-      if (tm) tm->touch(i);
-      touched->insert(i);
+    if (hit && g.contains(c)) {
+      const std::int64_t k = g.linear(c);
+      if (state[k] == 0) cells.push_back(k);
+      state[k] = 2;
     }
   }
-  for (std::int64_t i : hits) {
-    if (grid) grid->applyHit(i);
-    if (tm) tm->touch(i);
-    touched->insert(i);
+  *touched = CellWindow{g.width(), g.height(), 0, 0};
+  for (std::int64_t k : cells) {
+    if (grid) {
+      if (state[k] == 2) {
+        grid->applyHit(k);
+      } else {
+        grid->applyMiss(k);
+      }
+    }
+    if (tm) tm->touch(k);
+    const CellIndex c = g.fromLinear(k);
+    touched->x0 = std::min(touched->x0, c.cx);
+    touched->y0 = std::min(touched->y0, c.cy);
+    touched->x1 = std::max(touched->x1, c.cx + 1);
+    touched->y1 = std::max(touched->y1, c.cy + 1);
   }
 }
 
@@ -127,8 +139,26 @@ void randomScan(std::mt19937& rng, Scan* s) {
   }
 }
 
-void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m) {
-  const GridGeometry g = geometry(yaw);
+// Scans as a laser in a room sees them: ranges 1.5..8 m varying smoothly, a few no-return
+// and invalid beams (which split the runs of consecutive beams).
+void realisticScan(std::mt19937& rng, Scan* s) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double r = 1.5 + 6.5 * u(rng);
+  for (int i = 0; i < s->beam_count; ++i) {
+    r = std::min(8.5, std::max(1.5, r + (u(rng) - 0.5) * 0.4));
+    s->flags[i] = kBeamOk;
+    s->ranges_m[i] = static_cast<float>(r);
+    const double v = u(rng);
+    if (v < 0.01)
+      s->flags[i] = kBeamInvalid;
+    else if (v < 0.03)
+      s->flags[i] = kBeamOverflow;
+  }
+}
+
+void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m,
+                      bool realistic = false) {
+  const GridGeometry g = realistic ? geometry(yaw, 260, 240) : geometry(yaw);
   ScanInsertionOptions opt;
   opt.max_free_range_m = max_free_range_m;
   ScanInserter inserter(g, opt);
@@ -140,30 +170,38 @@ void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m) 
   std::mt19937 rng(static_cast<unsigned>(yaw * 1000 + with_occupancy + max_free_range_m));
   std::uniform_real_distribution<double> u(0.0, 1.0);
   Scan scan = makeScan(181, -M_PI / 2, M_PI / 180, 8.0);
-  for (int k = 0; k < 150; ++k) {
-    randomScan(rng, &scan);
+  if (realistic) scan = makeScan(361, -M_PI / 2, M_PI / 360, 8.0);
+  std::int64_t filled = 0;
+  const int scans = realistic ? 80 : 150;
+  for (int k = 0; k < scans; ++k) {
+    if (realistic) {
+      realisticScan(rng, &scan);
+      if (k % 2) {  // clockwise scans too
+        scan.angle_min_rad = M_PI / 2;
+        scan.angle_increment_rad = -M_PI / 360;
+      } else {
+        scan.angle_min_rad = -M_PI / 2;
+        scan.angle_increment_rad = M_PI / 360;
+      }
+    } else {
+      randomScan(rng, &scan);
+    }
     double x, y;
-    g.gridToWorld(u(rng) * 140 - 10, u(rng) * 120 - 10, &x, &y);  // sometimes outside
+    g.gridToWorld(u(rng) * (g.width() + 20) - 10, u(rng) * (g.height() + 20) - 10, &x,
+                  &y);  // sometimes outside
     const Pose2 pose{x, y, u(rng) * 6.28};
-    std::set<std::int64_t> touched;
+    CellWindow box;
     inserter.clearDirty();
     inserter.insert(pose, scan, with_occupancy ? &fast : nullptr, &tfast);
-    naiveInsert(pose, scan, max_free_range_m, with_occupancy ? &slow : nullptr, &tslow, &touched);
+    filled += inserter.lastFilledCells();
+    naiveInsert(pose, scan, max_free_range_m, with_occupancy ? &slow : nullptr, &tslow, &box);
+    ASSERT_TRUE(fast.data() == slow.data()) << "occupancy differs after scan " << k;
     for (std::int64_t i = 0; i < g.cellCount(); ++i) {
-      ASSERT_EQ(fast.logOdds(i), slow.logOdds(i)) << "scan " << k << " cell " << i;
       ASSERT_EQ(tfast.value(i), tslow.value(i)) << "scan " << k << " cell " << i;
     }
     // The dirty window is the bounding box of the touched cells.
-    CellWindow box{g.width(), g.height(), 0, 0};
-    for (std::int64_t i : touched) {
-      const CellIndex c = g.fromLinear(i);
-      box.x0 = std::min(box.x0, c.cx);
-      box.y0 = std::min(box.y0, c.cy);
-      box.x1 = std::max(box.x1, c.cx + 1);
-      box.y1 = std::max(box.y1, c.cy + 1);
-    }
     const CellWindow& d = inserter.dirtyWindow();
-    if (touched.empty()) {
+    if (box.empty()) {
       ASSERT_TRUE(d.empty());
     } else {
       ASSERT_EQ(d.x0, box.x0);
@@ -174,11 +212,20 @@ void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m) 
     tfast.step(0.3);
     tslow.step(0.3);
   }
+  if (realistic) {
+    EXPECT_GT(filled, scans * 1000);  // the sector fill really ran
+  }
 }
 
 TEST(ScanInserterTest, MatchesNaiveReference) { compareWithNaive(0.0, true, 8.0); }
 TEST(ScanInserterTest, MatchesNaiveReferenceInRotatedGrid) { compareWithNaive(0.7, true, 5.0); }
 TEST(ScanInserterTest, MatchesNaiveReferenceTimeMapOnly) { compareWithNaive(-2.0, false, 8.0); }
+TEST(ScanInserterTest, MatchesNaiveReferenceOnRealisticScans) {
+  compareWithNaive(0.0, true, 8.0, true);
+}
+TEST(ScanInserterTest, MatchesNaiveReferenceOnRealisticScansInRotatedGrid) {
+  compareWithNaive(2.2, true, 6.0, true);
+}
 TEST(ScanInserterTest, MatchesNaiveReferenceWithoutFreeBeams) { compareWithNaive(1.3, true, 0.0); }
 
 // The inserter's fast segment marker against traverseRay's walk: same cell sets and the same
@@ -364,11 +411,11 @@ TEST(ScanInserterTest, InsertDoesNotAllocate) {
   }
   const long after = g_allocations.load();
   EXPECT_EQ(after - before, 0);
-  // The counter itself works.
+  // The counter itself works (a direct call of operator new cannot be elided).
   const long probe = g_allocations.load();
-  std::vector<int>* v = new std::vector<int>(10);
-  delete v;
-  EXPECT_GE(g_allocations.load() - probe, 2);
+  void* p = ::operator new(64);
+  ::operator delete(p);
+  EXPECT_EQ(g_allocations.load() - probe, 1);
   EXPECT_FALSE(inserter.dirtyWindow().empty());
 }
 
