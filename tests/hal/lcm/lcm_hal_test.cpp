@@ -1,13 +1,19 @@
 #include <gtest/gtest.h>
 
+#include <lcm/eventlog.h>
+#include <unistd.h>
 #include <lcm/lcm-cpp.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <new>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -372,6 +378,68 @@ TEST(LcmClockTest, RefusesClockMessagesFromRobots) {
   ASSERT_GT(lcm.handleTimeout(1000), 0);
   EXPECT_FALSE((*clock)->hasTime());
   EXPECT_EQ((*clock)->linkStats().invalid, 1u);
+}
+
+// Writes one event of an lcm-logger log (same eventlog format).
+void writeEvent(lcm_eventlog_t* log, std::int64_t number, std::int64_t stamp_us,
+                const std::string& channel, const std::vector<std::uint8_t>& bytes) {
+  lcm_eventlog_event_t event{};
+  event.eventnum = number;
+  event.timestamp = stamp_us;
+  event.channellen = static_cast<std::int32_t>(channel.size());
+  event.datalen = static_cast<std::int32_t>(bytes.size());
+  event.channel = const_cast<char*>(channel.c_str());
+  event.data = const_cast<std::uint8_t*>(bytes.data());
+  ASSERT_EQ(lcm_eventlog_write_event(log, &event), 0);
+}
+
+TEST(LcmReplayTest, TheHalReadsARecordedLogThroughLcmsFileProvider) {
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("deltamap_hal_replay_" + std::to_string(::getpid()) + ".lcmlog"))
+                               .string();
+  constexpr int kScans = 5;
+  {
+    lcm_eventlog_t* log = lcm_eventlog_create(path.c_str(), "w");
+    ASSERT_NE(log, nullptr);
+    std::int64_t event = 0;
+    for (int i = 0; i < kScans; ++i) {
+      const std::int64_t t_us = 1000000 + 100000 * i;
+      writeEvent(log, event++, t_us, simClockChannel(kDefaultSimPrefix),
+                 encode(deltamap::testing::sampleSimClock(t_us, i)));
+      deltamap::laser_scan_t scan = deltamap::testing::sampleLaserScan(kRobot, i);
+      scan.ranges_m[0] = 1.0f + static_cast<float>(i);
+      writeEvent(log, event++, t_us, simRobotChannel(kDefaultSimPrefix, kRobot, kSimScan),
+                 encode(scan));
+    }
+    lcm_eventlog_destroy(log);
+  }
+  {
+    ::lcm::LCM replay("file://" + path + "?speed=0");
+    ASSERT_TRUE(replay.good());
+    auto clock = LcmClock::create(&replay, robotOptions());
+    auto scanner = LcmLaserScanner::create(&replay, robotOptions());
+    ASSERT_TRUE(clock.isOk() && scanner.isOk());
+    LcmHandleThread handler(&replay);
+    // Bounded wait for the whole log (not a timing assertion).
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while ((*scanner)->linkStats().received < kScans &&
+           std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    const LcmLinkStats link = (*scanner)->linkStats();
+    EXPECT_EQ(link.received, static_cast<std::uint64_t>(kScans));
+    EXPECT_EQ(link.accepted, static_cast<std::uint64_t>(kScans));
+    EXPECT_EQ(link.lost, 0u);
+    core::Scan scan;
+    ASSERT_TRUE((*scanner)->next(&scan, kWaitUs).isOk());
+    EXPECT_FLOAT_EQ(scan.ranges_m[0], static_cast<float>(kScans));  // the newest one
+    EXPECT_TRUE((*clock)->waitForTime(kWaitUs));
+    while ((*clock)->linkStats().received < kScans && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    EXPECT_EQ((*clock)->now(), 1000000 + 100000 * (kScans - 1));
+  }
+  std::remove(path.c_str());
 }
 
 // Runs f with allocation counting on and returns the number of operator new calls.
