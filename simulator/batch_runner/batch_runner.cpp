@@ -30,6 +30,8 @@ namespace {
 using core::Status;
 using core::TimestampUs;
 
+constexpr std::size_t kMaxTracePoints = 8192;  // per robot and trace, for the PNG
+
 Status ioError(const std::string& message) { return Status(core::StatusCode::kIoError, message); }
 
 // A robot's link to the simulated network.
@@ -66,8 +68,10 @@ struct SimRobot {
   core::Odometry last_odometry;
   std::int64_t laser_phase_steps = 0;
   std::FILE* csv = nullptr;
-  std::vector<cv::Point2d> gt_trace;
+  std::vector<cv::Point2d> gt_trace;  // bounded: decimated when full (memory stays flat)
   std::vector<cv::Point2d> est_trace;
+  long trace_stride = 1;  // record every trace_stride-th sample
+  long trace_counter = 0;
   double error_sum = 0.0;
   double error_max = 0.0;
   double error_last = 0.0;
@@ -336,6 +340,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     r->clock = SimClock(core::secondsToUs(spec.clock_offset_s));
     r->link = std::make_unique<RobotPeerLink>(&network, i, &now_us);
     r->laser_phase_steps = (laser_every * i) / n;
+    r->gt_trace.reserve(kMaxTracePoints + 1);
+    r->est_trace.reserve(kMaxTracePoints + 1);
     r->last_pose = spec.start;
     r->last_odometry = r->firmware->sample(r->clock.now());
     BrainContext ctx;
@@ -405,8 +411,20 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
                    gt.x_m, gt.y_m, gt.theta_rad, est.x_m, est.y_m, est.theta_rad, e,
                    r.last_odometry.pose.x_m, r.last_odometry.pose.y_m,
                    r.last_odometry.pose.theta_rad, r.drive->stalled() ? 1 : 0);
-      r.gt_trace.emplace_back(gt.x_m, gt.y_m);
-      r.est_trace.emplace_back(est.x_m, est.y_m);
+      if (r.trace_counter++ % r.trace_stride == 0) {
+        if (r.gt_trace.size() >= kMaxTracePoints) {
+          // Keep every other point and sample half as often from now on.
+          for (std::size_t j = 0; 2 * j < r.gt_trace.size(); ++j) {
+            r.gt_trace[j] = r.gt_trace[2 * j];
+            r.est_trace[j] = r.est_trace[2 * j];
+          }
+          r.gt_trace.resize((r.gt_trace.size() + 1) / 2);
+          r.est_trace.resize(r.gt_trace.size());
+          r.trace_stride *= 2;
+        }
+        r.gt_trace.emplace_back(gt.x_m, gt.y_m);
+        r.est_trace.emplace_back(est.x_m, est.y_m);
+      }
     }
   };
   auto scoreMaps = [&](std::int64_t step) {

@@ -113,6 +113,9 @@ void DiffDrive::reinit() {
   state_.pose.theta_rad = core::normalizeAngle(state_.pose.theta_rad);
   loadState(N_VGetArrayPointer(cv_->y));
   DELTAMAP_CHECK(CVodeReInit(cv_->mem, t_s_, cv_->y) == CV_SUCCESS);
+  // A first step of a few ms spares CVODE its start-up step estimation after each restart
+  // (the lag time constant is ~0.1 s, so the error test accepts it).
+  CVodeSetInitStep(cv_->mem, 0.1 * options_.motor_time_constant_s);
   needs_reinit_ = false;
   ++reinits_;
 }
