@@ -152,14 +152,17 @@ double fieldScore(const Scene& sc, const std::vector<cv::Point2f>& points, const
 // Wall agreement above chance, in the spirit of Cohen's kappa: p1 is the fraction of the
 // second map's occupied cells (landing on known first-map cells) within kWallToleranceCells of
 // a first-map occupied cell, p0 the same fraction over all known cells of the overlap (what a
-// random placement would score); returns (p1 − p0) / (1 − p0), 0 without overlap.
-double occupiedAgreement(const Scene& sc, const CellTransform& t) {
+// random placement would score); returns (p1 − p0) / (1 − p0), 0 without overlap. Also counts
+// the acceptance index's agree / disagree cells over the same overlap.
+double occupiedAgreement(const Scene& sc, const CellTransform& t, std::int64_t* agree,
+                         std::int64_t* disagree) {
   constexpr float kWallToleranceCells = 1.0f;
   const double c = std::cos(t.psi), s = std::sin(t.psi);
   const TriStateGrid& a = *sc.a;
   const TriStateGrid& b = *sc.b;
   const int wa = a.geometry.width(), ha = a.geometry.height(), wb = b.geometry.width();
   std::int64_t counts[2][2] = {{0, 0}, {0, 0}};  // [b occupied][near a wall]
+  std::int64_t same = 0, different = 0;
   for (int y = sc.window_b.y0; y < sc.window_b.y1; ++y) {
     const std::uint8_t* row = b.cells.data() + static_cast<std::int64_t>(y) * wb;
     const double py = y + 0.5 - sc.cby;
@@ -170,8 +173,13 @@ double occupiedAgreement(const Scene& sc, const CellTransform& t) {
       const std::uint8_t vb = row[x];
       if (!knownCell(vb) || ax < 0.0 || ay < 0.0) continue;
       const int ix = static_cast<int>(ax), iy = static_cast<int>(ay);
-      if (ix >= wa || iy >= ha || !knownCell(a.cells[static_cast<std::int64_t>(iy) * wa + ix])) {
-        continue;
+      if (ix >= wa || iy >= ha) continue;
+      const std::uint8_t va = a.cells[static_cast<std::int64_t>(iy) * wa + ix];
+      if (!knownCell(va)) continue;
+      if (va == vb) {
+        ++same;
+      } else {
+        ++different;
       }
       const int rx = ix - sc.region_a.x0, ry = iy - sc.region_a.y0;
       if (rx < 0 || ry < 0 || rx >= sc.distance.cols || ry >= sc.distance.rows) continue;
@@ -179,6 +187,8 @@ double occupiedAgreement(const Scene& sc, const CellTransform& t) {
       ++counts[vb == kOccupiedCell][near_wall];
     }
   }
+  *agree = same;
+  *disagree = different;
   const std::int64_t occupied = counts[1][0] + counts[1][1];
   const std::int64_t all = occupied + counts[0][0] + counts[0][1];
   if (occupied == 0 || all == 0) return 0.0;
@@ -638,12 +648,16 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
 
   // Refine on a sparse subsample, score by agreement, polish the best few on every point,
   // drop duplicates, rank.
+  // Ranking score: net agreement (agree − w · disagree) scaled by the wall agreement above
+  // chance. Net agreement alone favours candidates that overlap more free space, which any
+  // two warehouses share; the scale keeps the walls in charge.
   auto scoreCandidate = [&](Candidate* cand) {
-    countAgreement(map, second, sc.window_b, sc.cbx, sc.cby, cand->t, &cand->agree,
-                   &cand->disagree);
-    cand->score = static_cast<double>(cand->agree) -
-                  opt.disagreement_weight * static_cast<double>(cand->disagree);
+    cand->occupied_agreement = occupiedAgreement(sc, cand->t, &cand->agree, &cand->disagree);
+    const double net = static_cast<double>(cand->agree) -
+                       opt.disagreement_weight * static_cast<double>(cand->disagree);
+    cand->score = net * std::max(0.0, cand->occupied_agreement);
   };
+
   auto byScore = [](const Candidate& p, const Candidate& q) { return p.score > q.score; };
   for (Candidate& cand : candidates) {
     cand.t = refine(sc, sc.occupied_b_coarse, opt, cand.t, 1.0, opt.refine_rotation_step_deg,
@@ -688,7 +702,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
                        ? 0.0
                        : static_cast<double>(cand.agree) / static_cast<double>(h.overlap_cells);
     h.score = cand.score;
-    h.occupied_agreement = occupiedAgreement(sc, cand.t);
+    h.occupied_agreement = cand.occupied_agreement;
     result.hypotheses.push_back(h);
   }
   if (unique.empty()) {

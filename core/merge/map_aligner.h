@@ -40,7 +40,7 @@ struct Hypothesis {
   double spectrum_correlation = 0.0;  // normalised Hough-spectrum correlation of its rotation
   double acceptance = 0.0;            // agree / (agree + disagree) over the overlap
   std::int64_t overlap_cells = 0;     // agree + disagree
-  double score = 0.0;                 // agree − weight · disagree (ranking)
+  double score = 0.0;                 // (agree − weight · disagree) · occupied agreement
   double occupied_agreement = 0.0;    // see MapAlignerOptions::min_occupied_agreement
 };
 

@@ -165,7 +165,8 @@ TEST(MapAlignerTest, RefusesUnrelatedMaps) {
   int accepted = 0;
   for (std::uint32_t seed = 0; seed < 5; ++seed) {
     const TriStateGrid a = makeWarehouse(200, 200, kRes, 100 + seed);
-    const TriStateGrid other = makeWarehouse(200, 200, kRes, 900 + seed);
+    // A different building: other size, other racks and goods.
+    const TriStateGrid other = makeWarehouse(170 + 10 * seed, 230, kRes, 900 + seed);
     const GridGeometry g = GridGeometry::create({}, kRes, 120, 120).value();
     const TriStateGrid b = resample(other, g, Pose2{2.0, 2.5, 0.3});
     MapAligner aligner(MapAlignerOptions{});
