@@ -61,8 +61,7 @@ void LcmClock::sleepUntil(core::TimestampUs t) {
   std::unique_lock<std::mutex> lock(mutex_);
   while (now_us_.load(std::memory_order_acquire) < t) {
     const std::uint64_t seen = updates_;
-    if (!advanced_.wait_for(lock, std::chrono::microseconds(stall_us_),
-                            [&] { return updates_ != seen; })) {
+    if (!advanced_.wait_for(lock, waitDuration(stall_us_), [&] { return updates_ != seen; })) {
       stalls_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
@@ -71,7 +70,7 @@ void LcmClock::sleepUntil(core::TimestampUs t) {
 
 bool LcmClock::waitForTime(std::int64_t timeout_us) {
   std::unique_lock<std::mutex> lock(mutex_);
-  return advanced_.wait_for(lock, std::chrono::microseconds(timeout_us > 0 ? timeout_us : 0),
+  return advanced_.wait_for(lock, waitDuration(timeout_us),
                             [this] { return has_time_.load(std::memory_order_acquire); });
 }
 

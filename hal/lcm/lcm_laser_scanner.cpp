@@ -64,8 +64,7 @@ void LcmLaserScanner::handle(const std::uint8_t* data, std::size_t size) {
 
 core::Status LcmLaserScanner::next(core::Scan* scan, std::int64_t timeout_us) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (!ready_.wait_for(lock, std::chrono::microseconds(timeout_us > 0 ? timeout_us : 0),
-                       [this] { return has_pending_; })) {
+  if (!ready_.wait_for(lock, waitDuration(timeout_us), [this] { return has_pending_; })) {
     ++stats_.timeouts;
     return core::Status(core::StatusCode::kTimeout, "scan timeout");
   }

@@ -2,6 +2,8 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -22,6 +24,12 @@ struct LcmHalOptions {
   std::int64_t clock_stall_us = 2000000;           // LcmClock::sleepUntil gives up after this much
                                                    // real time without a clock message
 };
+
+// A wait of timeout_us clamped to [0, 1 h], so huge timeouts cannot overflow the clock.
+inline std::chrono::microseconds waitDuration(std::int64_t timeout_us) {
+  constexpr std::int64_t kMaxWaitUs = 3600LL * 1000000;
+  return std::chrono::microseconds(std::clamp<std::int64_t>(timeout_us, 0, kMaxWaitUs));
+}
 
 // Validates options (robot id, prefix, timeouts); one-line error.
 core::Status validateOptions(const LcmHalOptions& options);

@@ -80,8 +80,7 @@ void LcmMobileBase::handle(const std::uint8_t* data, std::size_t size) {
 
 core::Status LcmMobileBase::next(core::Odometry* odometry, std::int64_t timeout_us) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (!ready_.wait_for(lock, std::chrono::microseconds(timeout_us > 0 ? timeout_us : 0),
-                       [this] { return has_pending_; })) {
+  if (!ready_.wait_for(lock, waitDuration(timeout_us), [this] { return has_pending_; })) {
     ++stats_.timeouts;
     status_.connected = false;
     return core::Status(core::StatusCode::kTimeout, "odom timeout");

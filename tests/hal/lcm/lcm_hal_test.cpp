@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -145,6 +146,19 @@ TEST(LcmLaserScannerTest, TimesOutWhenNothingArrives) {
   EXPECT_EQ(s.code(), core::StatusCode::kTimeout);
   EXPECT_EQ((*scanner)->stats().timeouts, 1u);
   EXPECT_EQ((*scanner)->next(&scan, 0).code(), core::StatusCode::kTimeout);
+  EXPECT_EQ((*scanner)->next(&scan, -5).code(), core::StatusCode::kTimeout);
+  EXPECT_EQ((*scanner)->stats().timeouts, 3u);
+}
+
+TEST(LcmLaserScannerTest, HugeTimeoutStillReturnsTheScan) {
+  ::lcm::LCM lcm("memq://");
+  auto scanner = LcmLaserScanner::create(&lcm, robotOptions());
+  ASSERT_TRUE(scanner.isOk());
+  FakeWorldServer server(&lcm);
+  LcmHandleThread handler(&lcm);
+  server.publishScan(0);
+  core::Scan scan;
+  EXPECT_TRUE((*scanner)->next(&scan, std::numeric_limits<std::int64_t>::max()).isOk());
 }
 
 TEST(LcmLaserScannerTest, CountsAndDropsCorruptForeignAndStaleMessages) {
