@@ -351,7 +351,9 @@ TEST(P2osDriverTest, KeepAliveIsPulseWhenIdleAndCommandWhenMoving) {
   FakeSerialPort port;
   ScriptedRobot robot(&port);
   SteadyClock clock;
-  P2osDriver driver(&port, &clock, fastOptions());
+  P2osDriverOptions options = fastOptions();
+  options.link_timeout_us = 2000000;  // no reconnect (its SYNC0s would look like PULSEs)
+  P2osDriver driver(&port, &clock, options);
   ASSERT_TRUE(driver.start().isOk());
   SipPump pump(&robot, stoppedSip());
   const int pulses_before = robot.count(p2os::kPulse);
@@ -359,6 +361,7 @@ TEST(P2osDriverTest, KeepAliveIsPulseWhenIdleAndCommandWhenMoving) {
   driver.command(0.1, 0.0);
   const int vel_before = robot.count(p2os::kVel);
   EXPECT_TRUE(waitFor([&] { return robot.count(p2os::kVel) >= vel_before + 3; }));
+  EXPECT_EQ(driver.stats().reconnects, 0u);
   EXPECT_GE(driver.counters().keepalives, 5u);
   pump.stop();
 }
