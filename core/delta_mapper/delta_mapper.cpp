@@ -1,0 +1,214 @@
+#include "core/delta_mapper/delta_mapper.h"
+
+#include <cmath>
+
+namespace deltamap::core {
+
+const char* deltaMapperPhaseName(DeltaMapperPhase phase) {
+  switch (phase) {
+    case DeltaMapperPhase::kTracking:
+      return "tracking";
+    case DeltaMapperPhase::kCollecting:
+      return "collecting";
+    case DeltaMapperPhase::kJobReady:
+      return "job_ready";
+    case DeltaMapperPhase::kJobRunning:
+      return "job_running";
+  }
+  return "unknown";
+}
+
+Status DeltaMapperOptions::validate() const {
+  if (auto s = grid.validate(); !s.isOk()) return s;
+  if (auto s = time_map.validate(); !s.isOk()) return s;
+  if (auto s = time_map_insertion.validate(); !s.isOk()) return s;
+  if (auto s = likelihood.validate(); !s.isOk()) return s;
+  if (auto s = tracker.validate(); !s.isOk()) return s;
+  if (auto s = change.validate(); !s.isOk()) return s;
+  if (auto s = store.validate(); !s.isOk()) return s;
+  if (auto s = local.validate(); !s.isOk()) return s;
+  if (tile_size_cells < 4 || tile_size_cells > 256) {
+    return invalidArgument("delta_mapper.tile_size_cells must be in [4, 256]");
+  }
+  if (!std::isfinite(max_odometry_age_s) || max_odometry_age_s <= 0.0) {
+    return invalidArgument("delta_mapper.max_odometry_age_s must be > 0");
+  }
+  return Status::ok();
+}
+
+Result<std::unique_ptr<DeltaMapper>> DeltaMapper::create(const DeltaMapperOptions& options,
+                                                         const OccupancyGrid& initial_map) {
+  if (auto s = options.validate(); !s.isOk()) return s;
+  std::unique_ptr<DeltaMapper> mapper(new DeltaMapper(options, initial_map));
+  if (auto s = mapper->field_.rebuild(mapper->map_); !s.isOk()) return s;
+  return mapper;
+}
+
+DeltaMapper::DeltaMapper(const DeltaMapperOptions& options, const OccupancyGrid& initial_map)
+    : options_(options),
+      map_(initial_map.geometry(), options.grid),
+      time_map_(initial_map.geometry(), options.time_map),
+      inserter_(initial_map.geometry(),
+                [&] {
+                  ScanInsertionOptions o = options.time_map_insertion;
+                  o.update_occupancy = false;  // the map changes only through Δ-mapping and peers
+                  return o;
+                }()),
+      field_(initial_map.geometry(), options.likelihood),
+      tracker_(options.tracker),
+      detector_(options.change),
+      store_(options.store),
+      dirty_tiles_(initial_map.geometry(), options.tile_size_cells) {
+  map_.mutableData() = initial_map.data();
+}
+
+void DeltaMapper::initialize(const Pose2& T_map_robot, const Odometry& odometry) {
+  tracker_.initialize(T_map_robot, odometry.pose);
+  odom_prev_ = odom_last_ = odometry;
+  odom_count_ = 1;
+  initialized_ = true;
+}
+
+void DeltaMapper::onOdometry(const Odometry& odometry) {
+  if (!odometry.pose.isFinite() || !std::isfinite(odometry.v_mps) ||
+      !std::isfinite(odometry.w_radps) ||
+      (odom_count_ > 0 && odometry.stamp_us < odom_last_.stamp_us)) {
+    ++counters_.odometry_rejected;
+    return;
+  }
+  odom_prev_ = odom_count_ > 0 ? odom_last_ : odometry;
+  odom_last_ = odometry;
+  ++odom_count_;
+}
+
+bool DeltaMapper::odometryAt(TimestampUs stamp_us, Pose2* T_odom_robot) const {
+  if (odom_count_ == 0) return false;
+  const double age_s = usToSeconds(stamp_us - odom_last_.stamp_us);
+  if (std::abs(age_s) > options_.max_odometry_age_s) return false;
+  const TimestampUs span = odom_last_.stamp_us - odom_prev_.stamp_us;
+  if (span <= 0) {
+    *T_odom_robot = odom_last_.pose;
+    return true;
+  }
+  // Linear inter-/extrapolation on the relative motion between the last two samples.
+  const double f = static_cast<double>(stamp_us - odom_prev_.stamp_us) / static_cast<double>(span);
+  const Pose2 delta = odom_prev_.pose.between(odom_last_.pose);
+  const Pose2 part{delta.x_m * f, delta.y_m * f, delta.theta_rad * f};
+  *T_odom_robot = odom_prev_.pose.compose(part);
+  return true;
+}
+
+ScanOutcome DeltaMapper::onScan(const Scan& scan) {
+  ScanOutcome out;
+  ++counters_.scans;
+  if (scan.beam_count <= 0 || scan.beam_count > kMaxBeams || !std::isfinite(scan.angle_min_rad) ||
+      !std::isfinite(scan.angle_increment_rad) || !std::isfinite(scan.range_max_m) ||
+      scan.range_max_m <= 0.0) {
+    ++counters_.scans_rejected;
+    return out;
+  }
+  Pose2 T_odom_robot;
+  if (!initialized_ || !odometryAt(scan.stamp_us, &T_odom_robot)) {
+    ++counters_.scans_without_odometry;
+    return out;
+  }
+  // Time-map step (eq. 3): only the local Δt between scans enters.
+  if (have_scan_ && scan.stamp_us > last_scan_stamp_us_) {
+    time_map_.step(usToSeconds(scan.stamp_us - last_scan_stamp_us_));
+  }
+  if (!have_scan_ || scan.stamp_us > last_scan_stamp_us_) last_scan_stamp_us_ = scan.stamp_us;
+  have_scan_ = true;
+
+  const TrackingEstimate& estimate = tracker_.onScan(&field_, scan, T_odom_robot);
+  out.estimate = estimate;
+  out.processed = true;
+  const Pose2 T_map_laser = estimate.T_map_robot.compose(options_.tracker.T_robot_laser);
+  inserter_.insert(T_map_laser, scan, &map_, &time_map_);
+  inserter_.clearDirty();
+
+  if (estimate.state != TrackingState::kTracking) {
+    // The paper's Δ-awareness assumes a well-localised robot: a lost robot does not Δ-map.
+    ++counters_.lost_scans;
+    out.changing = detector_.changing();
+    out.change_average = detector_.average();
+    return out;
+  }
+  const bool changing = detector_.update(map_, T_map_laser, scan);
+  out.changing = changing;
+  out.change_average = detector_.average();
+  if (!options_.delta_mapping_enabled) return out;
+
+  if (changing) {
+    if (phase_ == DeltaMapperPhase::kTracking) phase_ = DeltaMapperPhase::kCollecting;
+    if (phase_ == DeltaMapperPhase::kCollecting || phase_ == DeltaMapperPhase::kJobRunning) {
+      // While a job runs, the (now empty) store already collects the next episode.
+      if (store_.offer(estimate.T_map_robot, T_odom_robot, scan)) {
+        out.stored = true;
+        ++counters_.stored_scans;
+      }
+    }
+  } else if (phase_ == DeltaMapperPhase::kCollecting) {
+    phase_ = store_.empty() ? DeltaMapperPhase::kTracking : DeltaMapperPhase::kJobReady;
+  }
+  out.job_ready = phase_ == DeltaMapperPhase::kJobReady;
+  return out;
+}
+
+std::unique_ptr<LocalDeltaMappingJob> DeltaMapper::createJob() const {
+  return std::make_unique<LocalDeltaMappingJob>(map_.geometry(), options_.grid, options_.local,
+                                                options_.store.capacity,
+                                                options_.tracker.T_robot_laser);
+}
+
+Status DeltaMapper::takeJob(LocalDeltaMappingJob* job) {
+  if (phase_ != DeltaMapperPhase::kJobReady) {
+    return Status(StatusCode::kFailedPrecondition, "no local Δ-mapping job is ready");
+  }
+  if (auto s = job->load(store_, map_); !s.isOk()) return s;
+  store_.clear();
+  ++counters_.jobs_started;
+  phase_ = DeltaMapperPhase::kJobRunning;
+  return Status::ok();
+}
+
+Status DeltaMapper::applyJob(const LocalDeltaMappingJob& job) {
+  if (phase_ != DeltaMapperPhase::kJobRunning) {
+    return Status(StatusCode::kFailedPrecondition, "no local Δ-mapping job is running");
+  }
+  // Scans stored while the job ran form the next episode.
+  phase_ = detector_.changing() ? DeltaMapperPhase::kCollecting
+           : store_.empty()     ? DeltaMapperPhase::kTracking
+                                : DeltaMapperPhase::kJobReady;
+  if (!job.accepted()) {
+    ++counters_.merges_refused;
+    return Status::ok();
+  }
+  CellWindow changed;
+  if (auto s = job.mergeInto(&map_, &time_map_, &changed); !s.isOk()) {
+    ++counters_.merges_refused;
+    return s;
+  }
+  ++counters_.merges_accepted;
+  refreshAfterMapChange(changed);
+  dirty_tiles_.markWindow(changed);
+  return Status::ok();
+}
+
+Status DeltaMapper::onPeerTile(const PeerTile& tile) {
+  if (!options_.accept_peer_maps) return Status::ok();
+  auto changed = teamMergeTile(tile, &map_, &time_map_);
+  if (!changed.isOk()) {
+    ++counters_.peer_tiles_rejected;
+    return changed.status();
+  }
+  ++counters_.peer_tiles_merged;
+  if (*changed > 0) refreshAfterMapChange(tile.window);
+  return Status::ok();
+}
+
+void DeltaMapper::refreshAfterMapChange(const CellWindow& window) {
+  if (window.empty()) return;
+  field_.update(map_, window);
+}
+
+}  // namespace deltamap::core

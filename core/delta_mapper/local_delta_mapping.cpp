@@ -1,0 +1,215 @@
+#include "core/delta_mapper/local_delta_mapping.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "core/merge/delta_merge.h"
+
+namespace deltamap::core {
+namespace {
+
+// Cells of margin around the Δ-map's observed window: the aligner needs some static
+// structure beyond the changed cells.
+constexpr int kCropMarginCells = 4;
+
+ScanGraphAlignerOptions withLaser(ScanGraphAlignerOptions o, const Pose2& T_robot_laser,
+                                  int capacity) {
+  o.T_robot_laser = T_robot_laser;
+  o.capacity = std::max(o.capacity, capacity);
+  return o;
+}
+
+}  // namespace
+
+std::int64_t suppressSurfaceJitter(const TriStateGrid& map, const Pose2& T_map_delta,
+                                   int tolerance_cells, TriStateGrid* delta) {
+  if (tolerance_cells <= 0) return 0;
+  const GridGeometry& dg = delta->geometry;
+  const GridGeometry& mg = map.geometry;
+  const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
+  const auto kFree = static_cast<std::uint8_t>(CellState::kFree);
+  const int t = tolerance_cells;
+  // Map cell under each Δ cell (-1 outside the map).
+  auto mapCellOf = [&](int cx, int cy) -> std::int64_t {
+    double wx, wy, mx, my;
+    dg.cellCenter({cx, cy}, &wx, &wy);
+    T_map_delta.transformPoint(wx, wy, &mx, &my);
+    const CellIndex c = mg.worldToCell(mx, my);
+    return mg.contains(c) ? mg.linear(c) : -1;
+  };
+  auto mapOccupiedNear = [&](std::int64_t m) {
+    const CellIndex c = mg.fromLinear(m);
+    for (int dy = -t; dy <= t; ++dy)
+      for (int dx = -t; dx <= t; ++dx) {
+        const CellIndex n{c.cx + dx, c.cy + dy};
+        if (mg.contains(n) && map.cells[static_cast<std::size_t>(mg.linear(n))] == kOcc)
+          return true;
+      }
+    return false;
+  };
+  auto deltaOccupiedNear = [&](int cx, int cy) {
+    for (int dy = -t; dy <= t; ++dy)
+      for (int dx = -t; dx <= t; ++dx) {
+        const CellIndex n{cx + dx, cy + dy};
+        if (dg.contains(n) && delta->cells[static_cast<std::size_t>(dg.linear(n))] == kOcc)
+          return true;
+      }
+    return false;
+  };
+  // Decide on the unmodified Δ-map first, then clear, so the order of cells does not matter.
+  std::vector<std::int64_t> clear;
+  for (int cy = 0; cy < dg.height(); ++cy) {
+    for (int cx = 0; cx < dg.width(); ++cx) {
+      const std::uint8_t d = delta->cells[static_cast<std::size_t>(dg.linear({cx, cy}))];
+      if (d != kOcc && d != kFree) continue;
+      const std::int64_t m = mapCellOf(cx, cy);
+      if (m < 0) continue;
+      const std::uint8_t mv = map.cells[static_cast<std::size_t>(m)];
+      if (d == kOcc && mv != kOcc && mapOccupiedNear(m)) clear.push_back(dg.linear({cx, cy}));
+      if (d == kFree && mv == kOcc && deltaOccupiedNear(cx, cy)) {
+        clear.push_back(dg.linear({cx, cy}));
+      }
+    }
+  }
+  for (std::int64_t i : clear) {
+    delta->cells[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(CellState::kUnknown);
+  }
+  return static_cast<std::int64_t>(clear.size());
+}
+
+Status LocalDeltaMappingOptions::validate() const {
+  if (auto s = graph.validate(); !s.isOk()) return s;
+  if (auto s = renderer.validate(); !s.isOk()) return s;
+  if (auto s = aligner.validate(); !s.isOk()) return s;
+  if (!std::isfinite(search_radius_m) || search_radius_m < 0.0 || search_radius_m > 10.0) {
+    return invalidArgument("local_delta_mapping.search_radius_m must be in [0, 10]");
+  }
+  if (!std::isfinite(search_angle_rad) || search_angle_rad < 0.0 || search_angle_rad > 3.2) {
+    return invalidArgument("local_delta_mapping.search_angle_rad must be in [0, pi]");
+  }
+  if (min_scans < 1) return invalidArgument("local_delta_mapping.min_scans must be >= 1");
+  if (surface_tolerance_cells < 0 || surface_tolerance_cells > 5) {
+    return invalidArgument("local_delta_mapping.surface_tolerance_cells must be in [0, 5]");
+  }
+  return Status::ok();
+}
+
+LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
+                                           const OccupancyGridOptions& grid_options,
+                                           const LocalDeltaMappingOptions& options, int capacity,
+                                           const Pose2& T_robot_laser)
+    : geometry_(geometry),
+      options_(options),
+      T_robot_laser_(T_robot_laser),
+      capacity_(capacity),
+      snapshot_(geometry, grid_options),
+      graph_(withLaser(options.graph, T_robot_laser, capacity)),
+      renderer_(geometry, options.renderer),
+      aligner_(options.aligner) {
+  tracked_.reserve(static_cast<std::size_t>(capacity));
+  aligned_.reserve(static_cast<std::size_t>(capacity));
+  snapshot_tri_.geometry = geometry;
+  snapshot_tri_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
+  delta_full_.geometry = geometry;
+  delta_full_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
+  delta_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
+}
+
+Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& map) {
+  if (!map.geometry().sameAs(geometry_)) {
+    return invalidArgument("local Δ-mapping job: map geometry differs from the job's");
+  }
+  if (store.size() > capacity_) {
+    return outOfRange("local Δ-mapping job: more stored scans than the job's capacity");
+  }
+  graph_.clear();
+  tracked_.clear();
+  aligned_.clear();
+  for (int i = 0; i < store.size(); ++i) {
+    const StoredScan& e = store.at(i);
+    if (auto s = graph_.addScan(e.T_map_robot, e.T_odom_robot, e.scan); !s.isOk()) return s;
+    tracked_.push_back(e.T_map_robot);
+  }
+  count_ = store.size();
+  std::memcpy(snapshot_.mutableData().data(), map.data().data(),
+              map.data().size() * sizeof(std::int16_t));
+  accepted_ = false;
+  reason_.clear();
+  alignment_ = AlignmentResult();
+  return Status::ok();
+}
+
+Status LocalDeltaMappingJob::run() {
+  accepted_ = false;
+  if (count_ < options_.min_scans) {
+    reason_ = "too few stored scans (" + std::to_string(count_) + ")";
+    return Status::ok();
+  }
+  // Scan Alignment: a Lu–Milios pose graph gives consistent poses, softly anchored to the
+  // localisation so the Δ-map lands in the map frame.
+  if (auto s = graph_.align(); !s.isOk()) {
+    reason_ = "scan graph alignment failed: " + s.message();
+    return Status::ok();
+  }
+  for (int i = 0; i < count_; ++i) aligned_.push_back(graph_.alignedPose(i));
+  renderer_.render(graph_);
+  const CellWindow w = renderer_.window();
+  if (w.empty() || renderer_.observedCellCount() == 0) {
+    reason_ = "the stored scans observed no cell";
+    return Status::ok();
+  }
+  renderer_.toTriState(&delta_full_);
+
+  // Crop the Δ-map to its observed window plus a margin (a smaller grid to align).
+  const int x0 = std::max(0, w.x0 - kCropMarginCells), y0 = std::max(0, w.y0 - kCropMarginCells);
+  const int x1 = std::min(geometry_.width(), w.x1 + kCropMarginCells);
+  const int y1 = std::min(geometry_.height(), w.y1 + kCropMarginCells);
+  double ox, oy;
+  geometry_.gridToWorld(x0, y0, &ox, &oy);
+  auto crop = GridGeometry::create({ox, oy, geometry_.origin().theta_rad}, geometry_.resolution(),
+                                   x1 - x0, y1 - y0);
+  if (!crop.isOk()) {
+    reason_ = "Δ-map crop: " + crop.status().message();
+    return Status::ok();
+  }
+  delta_.geometry = *crop;
+  delta_.cells.resize(static_cast<std::size_t>(crop->cellCount()));
+  for (int cy = y0; cy < y1; ++cy) {
+    std::memcpy(&delta_.cells[static_cast<std::size_t>(cy - y0) * (x1 - x0)],
+                &delta_full_.cells[static_cast<std::size_t>(geometry_.linear({x0, cy}))],
+                static_cast<std::size_t>(x1 - x0));
+  }
+
+  // Map Merge, alignment part: the rigid transform that overlays the Δ-map on the map,
+  // searched around the graph's estimate (identity: the Δ-map is already in the map frame).
+  snapshot_.toTriState(&snapshot_tri_);
+  AlignmentPrior prior;
+  prior.search_radius_m = options_.search_radius_m;
+  prior.search_angle_rad = options_.search_angle_rad;
+  auto result = aligner_.alignLocal(snapshot_tri_, delta_, prior);
+  if (!result.isOk()) {
+    reason_ = "map alignment refused: " + result.status().message();
+    return Status::ok();
+  }
+  alignment_ = std::move(result).value();
+  accepted_ = alignment_.accepted;
+  reason_ = alignment_.reason;
+  if (accepted_) {
+    suppressed_cells_ = suppressSurfaceJitter(snapshot_tri_, alignment_.transform(),
+                                              options_.surface_tolerance_cells, &delta_);
+  }
+  return Status::ok();
+}
+
+Status LocalDeltaMappingJob::mergeInto(OccupancyGrid* map, TimeMap* time_map,
+                                       CellWindow* changed) const {
+  if (!accepted_) return Status(StatusCode::kFailedPrecondition, "job result was not accepted");
+  auto window = mergeDeltaMap(delta_, alignment_.transform(), map, time_map);
+  if (!window.isOk()) return window.status();
+  *changed = *window;
+  return Status::ok();
+}
+
+}  // namespace deltamap::core

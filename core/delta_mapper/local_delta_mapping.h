@@ -1,0 +1,95 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/alignment/delta_map_renderer.h"
+#include "core/alignment/scan_graph_aligner.h"
+#include "core/grid/occupancy_grid.h"
+#include "core/grid/time_map.h"
+#include "core/merge/map_aligner.h"
+#include "core/scan/scan_store.h"
+#include "core/types/grid_geometry.h"
+#include "core/types/status.h"
+
+namespace deltamap::core {
+
+struct LocalDeltaMappingOptions {
+  ScanGraphAlignerOptions graph;
+  DeltaMapRendererOptions renderer;
+  MapAlignerOptions aligner;
+  // Local map alignment around the graph's estimate (the Δ-map comes with a pose prior).
+  double search_radius_m = 0.30;
+  double search_angle_rad = 0.05;
+  // Fewer stored scans than this: the episode is dropped (not enough to map a change).
+  int min_scans = 3;
+  // Beyond the paper: a Δ-map cell that disagrees with the map only by where a surface falls
+  // within this many cells (discretisation, ±1 cell of pose error) is not a change and is left
+  // out of the merge; 0 replaces every observed cell as the paper does. See
+  // suppressSurfaceJitter().
+  int surface_tolerance_cells = 1;
+  Status validate() const;
+};
+
+// Sets to unknown every known cell of `delta` whose disagreement with `map` is explained by a
+// surface displaced by at most tolerance_cells: a Δ-occupied cell with a map-occupied cell
+// within tolerance (the same surface re-observed), and a Δ-free cell over a map-occupied cell
+// with a Δ-occupied cell within tolerance (the surface seen one cell further). Cells of delta
+// map into `map` through T_map_delta (nearest neighbour). Returns the number of cells cleared.
+std::int64_t suppressSurfaceJitter(const TriStateGrid& map, const Pose2& T_map_delta,
+                                   int tolerance_cells, TriStateGrid* delta);
+
+// One local Δ-mapping (paper §3.1: Scan Alignment + Map Merge) with every buffer owned and
+// reserved at construction. load() copies a stored episode and a snapshot of the map in (loop
+// thread); run() is pure over the job's own data and may run on a worker; the owner then
+// applies the result with mergeInto() (DeltaMapper::applyJob) on the loop thread.
+class LocalDeltaMappingJob {
+ public:
+  LocalDeltaMappingJob(const GridGeometry& geometry, const OccupancyGridOptions& grid_options,
+                       const LocalDeltaMappingOptions& options, int capacity,
+                       const Pose2& T_robot_laser);
+
+  // Copies the episode and the map (O(stored scans + cells), memcpy).
+  Status load(const ScanStore& store, const OccupancyGrid& map);
+  // Scan graph alignment → Δ-map → local map alignment against the snapshot. Never throws;
+  // the verdict is in accepted() / reason().
+  Status run();
+  // Applies an accepted result: observed Δ-map cells replace the map's, time-map set to 1
+  // there; `changed` receives the window written.
+  Status mergeInto(OccupancyGrid* map, TimeMap* time_map, CellWindow* changed) const;
+
+  bool accepted() const { return accepted_; }
+  const std::string& reason() const { return reason_; }
+  const AlignmentResult& alignment() const { return alignment_; }
+  const TriStateGrid& deltaMap() const { return delta_; }
+  int scanCount() const { return count_; }
+  // Δ-map cells left out of the merge by suppressSurfaceJitter().
+  std::int64_t suppressedCells() const { return suppressed_cells_; }
+  // Aligned poses (map frame) of the stored scans, oldest first.
+  const std::vector<Pose2>& alignedPoses() const { return aligned_; }
+  // Poses of the stored scans as the tracker had them.
+  const std::vector<Pose2>& trackedPoses() const { return tracked_; }
+
+ private:
+  GridGeometry geometry_;
+  LocalDeltaMappingOptions options_;
+  Pose2 T_robot_laser_;
+  int capacity_;
+  std::vector<Pose2> tracked_;
+  std::vector<Pose2> aligned_;
+  OccupancyGrid snapshot_;
+  TriStateGrid snapshot_tri_;
+  ScanGraphAligner graph_;
+  DeltaMapRenderer renderer_;
+  MapAligner aligner_;
+  TriStateGrid delta_full_;  // renderer output, map geometry
+  TriStateGrid delta_;       // cropped to the observed window (+ margin)
+  AlignmentResult alignment_;
+  int count_ = 0;
+  std::int64_t suppressed_cells_ = 0;
+  bool accepted_ = false;
+  std::string reason_;
+};
+
+}  // namespace deltamap::core

@@ -1,0 +1,1 @@
+deltamap_test(core_delta_mapper_test SOURCES delta_mapper_test.cpp DEPS deltamap_core_delta_mapper deltamap_test_support)

@@ -1,0 +1,267 @@
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <random>
+
+#include "core/delta_mapper/delta_mapper.h"
+#include "core/grid/ray_tracer.h"
+#include "tests/support/allocation_counter.h"
+
+namespace deltamap::core {
+namespace {
+
+constexpr double kRes = 0.05;
+
+// A 20 m x 20 m hall with walls, pillars and racks (structure for scan matching).
+class World {
+ public:
+  World() : grid_(*GridGeometry::create({0, 0, 0}, kRes, 400, 400), OccupancyGridOptions{}) {
+    fill(0, 0, 20, 20, false);
+    fill(0, 0, 20, 0.2, true);
+    fill(0, 19.8, 20, 20, true);
+    fill(0, 0, 0.2, 20, true);
+    fill(19.8, 0, 20, 20, true);
+    for (double x = 2.0; x < 19.0; x += 3.0) {
+      fill(x, 14.0, x + 1.5, 15.0, true);      // racks along the top
+      fill(x + 0.5, 5.0, x + 0.9, 5.4, true);  // pillars along the bottom
+    }
+  }
+  void fill(double x0, double y0, double x1, double y1, bool occupied) {
+    const auto& o = grid_.options();
+    for (int cy = int(std::lround(y0 / kRes)); cy < int(std::lround(y1 / kRes)); ++cy)
+      for (int cx = int(std::lround(x0 / kRes)); cx < int(std::lround(x1 / kRes)); ++cx)
+        grid_.setLogOdds(grid_.geometry().linear({cx, cy}), occupied ? o.clamp_max : o.clamp_min);
+  }
+  Scan scan(const Pose2& T_world_laser, TimestampUs stamp, std::mt19937* rng) const {
+    Scan s;
+    s.stamp_us = stamp;
+    s.beam_count = 361;
+    s.angle_min_rad = -M_PI / 2;
+    s.angle_increment_rad = M_PI / 360;
+    s.range_max_m = 8.0;
+    std::normal_distribution<double> noise(0.0, 0.01);
+    for (int i = 0; i < s.beam_count; ++i) {
+      const auto r = castRay(grid_, T_world_laser.x_m, T_world_laser.y_m,
+                             T_world_laser.theta_rad + s.angle(i), 8.0);
+      s.ranges_m[i] = r.hit ? float(r.range_m + noise(*rng)) : 8.0f;
+      s.flags[i] = r.hit ? kBeamOk : kBeamOverflow;
+    }
+    return s;
+  }
+  OccupancyGrid& grid() { return grid_; }
+
+ private:
+  OccupancyGrid grid_;
+};
+
+DeltaMapperOptions testOptions() {
+  DeltaMapperOptions o;
+  o.time_map.forgetting_time_s = 300.0;
+  return o;
+}
+
+class DeltaMapperTest : public ::testing::Test {
+ protected:
+  // Drives along y = 10 from x0 to x1 at 5 cm per scan; odometry with a small drift.
+  void drive(DeltaMapper* mapper, const World& world, double x0, double x1, bool run_jobs,
+             int* jobs_applied, bool count_allocations = false) {
+    std::mt19937 rng(11);
+    const int steps = int((x1 - x0) / 0.05);
+    auto job = mapper->createJob();
+    for (int k = 0; k <= steps; ++k) {
+      const Pose2 truth{x0 + 0.05 * k, 10.0, 0.0};
+      Odometry odom;
+      odom.stamp_us = stamp_;
+      odom.pose = {truth.x_m * 1.01, 10.0 + 0.002 * k * 0.05, 0.001 * k * 0.05};
+      mapper->onOdometry(odom);
+      const Scan s = world.scan(truth, stamp_, &rng);
+      std::int64_t before = testing_support::countedAllocations();
+      ScanOutcome out;
+      if (count_allocations) {
+        testing_support::AllocationScope scope;
+        out = mapper->onScan(s);
+      } else {
+        out = mapper->onScan(s);
+      }
+      allocations_ += testing_support::countedAllocations() - before;
+      ASSERT_TRUE(out.processed);
+      errors_.push_back(std::hypot(out.estimate.T_map_robot.x_m - truth.x_m,
+                                   out.estimate.T_map_robot.y_m - truth.y_m));
+      if (run_jobs && mapper->phase() == DeltaMapperPhase::kJobReady) {
+        ASSERT_TRUE(mapper->takeJob(job.get()).isOk());
+        ASSERT_TRUE(job->run().isOk());
+        last_reason_ = job->reason();
+        ASSERT_TRUE(mapper->applyJob(*job).isOk());
+        if (job->accepted()) ++*jobs_applied;
+      }
+      stamp_ += 100000;
+    }
+  }
+  TimestampUs stamp_ = 1000000;
+  std::vector<double> errors_;
+  std::string last_reason_;
+  std::int64_t allocations_ = 0;
+};
+
+TEST_F(DeltaMapperTest, RefusesInvalidOptions) {
+  World world;
+  DeltaMapperOptions o = testOptions();
+  o.change.q_off = o.change.q_on + 1.0;
+  EXPECT_FALSE(DeltaMapper::create(o, world.grid()).isOk());
+  o = testOptions();
+  o.tile_size_cells = 0;
+  EXPECT_FALSE(DeltaMapper::create(o, world.grid()).isOk());
+}
+
+TEST_F(DeltaMapperTest, StaticWorldTracksAndNeverCollects) {
+  World world;
+  auto mapper = DeltaMapper::create(testOptions(), world.grid());
+  ASSERT_TRUE(mapper.isOk()) << mapper.status().toString();
+  Odometry o0;
+  o0.stamp_us = stamp_;
+  o0.pose = {3.0 * 1.01, 10.0, 0.0};
+  (*mapper)->initialize({3.0, 10.0, 0.0}, o0);
+  int jobs = 0;
+  drive(mapper->get(), world, 3.0, 16.0, true, &jobs);
+  EXPECT_EQ((*mapper)->counters().stored_scans, 0u);
+  EXPECT_EQ(jobs, 0);
+  double mean = 0;
+  for (double e : errors_) mean += e;
+  mean /= errors_.size();
+  EXPECT_LT(mean, 0.05);
+}
+
+TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
+  World world;
+  const OccupancyGrid m0 = world.grid();
+  auto created = DeltaMapper::create(testOptions(), m0);
+  ASSERT_TRUE(created.isOk());
+  DeltaMapper& mapper = **created;
+  Odometry o0;
+  o0.stamp_us = stamp_;
+  o0.pose = {3.0 * 1.01, 10.0, 0.0};
+  mapper.initialize({3.0, 10.0, 0.0}, o0);
+  // A 1.2 m container appears at (9.4..10.6, 11.0..12.2), beside the robot's path.
+  world.fill(9.4, 11.0, 10.6, 12.2, true);
+  int jobs = 0;
+  drive(&mapper, world, 3.0, 17.0, true, &jobs);
+  EXPECT_GT(mapper.counters().stored_scans, 5u);
+  double max_error = 0.0, mean_error = 0.0;
+  for (double e : errors_) {
+    max_error = std::max(max_error, e);
+    mean_error += e / errors_.size();
+  }
+  if (getenv("DM_DEBUG")) printf("tracking error mean %.3f max %.3f\n", mean_error, max_error);
+  EXPECT_LT(mean_error, 0.05);
+  ASSERT_GE(mapper.counters().jobs_started, 1u);
+  ASSERT_GE(jobs, 1) << "last job: " << last_reason_;
+  // The container's faces seen from the path (its bottom side, y = 11.0) are occupied now.
+  int occupied = 0, total = 0;
+  for (int cx = int(9.5 / kRes); cx < int(10.5 / kRes); ++cx) {
+    ++total;
+    bool hit = false;
+    for (int cy = int(10.9 / kRes); cy <= int(11.15 / kRes); ++cy) {
+      hit |= mapper.map().state(mapper.map().geometry().linear({cx, cy})) == CellState::kOccupied;
+    }
+    occupied += hit;
+  }
+  EXPECT_GE(occupied, total * 8 / 10) << occupied << " of " << total;
+  // Cells changed far from the container are rare.
+  std::int64_t changed_far = 0, changed = 0;
+  for (int cy = 0; cy < 400; ++cy) {
+    for (int cx = 0; cx < 400; ++cx) {
+      const auto i = m0.geometry().linear({cx, cy});
+      if (m0.state(i) == mapper.map().state(i)) continue;
+      ++changed;
+      const double x = (cx + 0.5) * kRes, y = (cy + 0.5) * kRes;
+      if (x < 8.9 || x > 11.1 || y < 10.5 || y > 12.7) {
+        ++changed_far;
+        if (getenv("DM_DEBUG"))
+          printf("far %.2f %.2f %d->%d\n", x, y, int(m0.state(i)), int(mapper.map().state(i)));
+      }
+    }
+  }
+  EXPECT_GT(changed, 0);
+  // Surface jitter is suppressed (suppressSurfaceJitter); what remains comes from the
+  // tracker's few-cm pose error. Without suppression this is about half of all changes.
+  EXPECT_LE(changed_far, changed / 5) << changed_far << " of " << changed;
+  // The merged window is marked for dispatch, with the time-map fresh there.
+  EXPECT_GT(mapper.dirtyTiles().dirtyCount(), 0);
+  EXPECT_GT(mapper.timeMap().value(m0.geometry().linear({int(10.0 / kRes), int(11.0 / kRes)})),
+            0.9);
+}
+
+TEST_F(DeltaMapperTest, PerScanPathAllocatesNothing) {
+  World world;
+  const OccupancyGrid m0 = world.grid();
+  auto created = DeltaMapper::create(testOptions(), m0);
+  ASSERT_TRUE(created.isOk());
+  Odometry o0;
+  o0.stamp_us = stamp_;
+  o0.pose = {3.0 * 1.01, 10.0, 0.0};
+  (*created)->initialize({3.0, 10.0, 0.0}, o0);
+  world.fill(9.4, 11.0, 10.6, 12.2, true);  // so the store path is exercised too
+  int jobs = 0;
+  drive(created->get(), world, 3.0, 12.0, false, &jobs, /*count_allocations=*/true);
+  EXPECT_GT((*created)->counters().stored_scans, 0u);
+  EXPECT_EQ(allocations_, 0);
+}
+
+TEST_F(DeltaMapperTest, BadInputIsCountedNotTrusted) {
+  World world;
+  auto created = DeltaMapper::create(testOptions(), world.grid());
+  ASSERT_TRUE(created.isOk());
+  DeltaMapper& mapper = **created;
+  Scan s;
+  s.beam_count = 361;
+  s.angle_increment_rad = M_PI / 360;
+  s.range_max_m = 8.0;
+  EXPECT_FALSE(mapper.onScan(s).processed);  // not initialised, no odometry
+  EXPECT_EQ(mapper.counters().scans_without_odometry, 1u);
+  Odometry bad;
+  bad.pose = {NAN, 0, 0};
+  mapper.onOdometry(bad);
+  EXPECT_EQ(mapper.counters().odometry_rejected, 1u);
+  s.beam_count = 5000;
+  EXPECT_FALSE(mapper.onScan(s).processed);
+  EXPECT_EQ(mapper.counters().scans_rejected, 1u);
+  s.beam_count = 361;
+  s.range_max_m = NAN;
+  EXPECT_FALSE(mapper.onScan(s).processed);
+  EXPECT_EQ(mapper.counters().scans_rejected, 2u);
+  auto job = mapper.createJob();
+  EXPECT_FALSE(mapper.takeJob(job.get()).isOk());  // nothing ready
+  EXPECT_FALSE(mapper.applyJob(*job).isOk());
+}
+
+TEST_F(DeltaMapperTest, PeerTilesMergeByTimeMap) {
+  World world;
+  DeltaMapperOptions o = testOptions();
+  auto created = DeltaMapper::create(o, world.grid());
+  ASSERT_TRUE(created.isOk());
+  DeltaMapper& mapper = **created;
+  // A peer saw a container at cells [100,110) x [100,110) more recently (T' = 1 > T).
+  std::vector<std::int16_t> log_odds(100, o.grid.clamp_max);
+  std::vector<double> times(100, 1.0);
+  PeerTile tile;
+  tile.window = {100, 100, 110, 110};
+  tile.log_odds = log_odds.data();
+  tile.time_values = times.data();
+  // Our own time-map has decayed meanwhile.
+  Odometry o0;
+  mapper.initialize({3.0, 10.0, 0.0}, o0);
+  ASSERT_TRUE(mapper.onPeerTile(tile).isOk());
+  EXPECT_EQ(mapper.counters().peer_tiles_merged, 1u);
+  // Our time-map starts at 1 everywhere; a tie keeps the larger log-odds, i.e. the peer's.
+  EXPECT_EQ(mapper.map().state(mapper.map().geometry().linear({105, 105})), CellState::kOccupied);
+  PeerTile outside = tile;
+  outside.window = {395, 395, 405, 405};
+  EXPECT_FALSE(mapper.onPeerTile(outside).isOk());
+  EXPECT_EQ(mapper.counters().peer_tiles_rejected, 1u);
+}
+
+}  // namespace
+}  // namespace deltamap::core
