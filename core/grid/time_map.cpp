@@ -31,8 +31,8 @@ Status TimeMapOptions::validate() const {
     s << "time-map max_step_fraction must lie in (0, 1), got " << max_step_fraction;
     return invalidArgument(s.str());
   }
-  if (!(renormalize_below >= 1.0 && renormalize_below <= 1.0e6)) {
-    s << "time-map renormalize_below must lie in [1, 1e6], got " << renormalize_below;
+  if (!(renormalize_below >= 1.0e-3 && renormalize_below <= 1.0e6)) {
+    s << "time-map renormalize_below must lie in [1e-3, 1e6], got " << renormalize_below;
     return invalidArgument(s.str());
   }
   return Status::ok();

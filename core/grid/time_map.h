@@ -16,8 +16,9 @@ struct TimeMapOptions {
   // by at most (1 - max_step_fraction) per step instead of reaching 0 or going negative.
   double max_step_fraction = 0.5;
   // Stamps are renormalised (G is subtracted from every stamp, G reset to 0, O(cells)) when
-  // G < -renormalize_below. With G bounded by this, exp(G - stamp) keeps an absolute error
-  // below 1e-12 (|G| * 2^-52). Default 256: at 10 Hz and C_t = 600 s that is once per ~43 h.
+  // G < -renormalize_below (in [1e-3, 1e6]; small values only make sense in tests). With G bounded
+  // by this, exp(G - stamp) keeps an absolute error below 1e-12 (|G| * 2^-52). Default 256: at 10
+  // Hz and C_t = 600 s that is once per ~43 h.
   double renormalize_below = 256.0;
   Status validate() const;
 };

@@ -33,7 +33,7 @@ TEST(TimeMapTest, OptionsValidateRefusesBadValues) {
   o.max_step_fraction = 1.0;
   EXPECT_FALSE(o.validate().isOk());
   o = TimeMapOptions{};
-  o.renormalize_below = 0.5;
+  o.renormalize_below = 1e-4;
   EXPECT_FALSE(o.validate().isOk());
   EXPECT_NE(o.validate().message().find("renormalize_below"), std::string::npos);
 }
@@ -142,6 +142,9 @@ TEST(TimeMapTest, MatchesNaiveFullGridUpdateAcrossForcedRenormalisations) {
   std::uint64_t renorms = 0;
   compareWithNaive(1.0, 2, &renorms);
   EXPECT_GT(renorms, 20u);
+  // Renormalising at almost every step: any error in the shift accumulates over thousands.
+  compareWithNaive(0.01, 3, &renorms);
+  EXPECT_GT(renorms, 2000u);
 }
 
 TEST(TimeMapTest, AccumulatorStaysBounded) {
