@@ -35,9 +35,11 @@ function(deltamap_test name)
     DELTAMAP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  # A list value would be split by gtest_discover_tests: escape the separators.
+  string(REPLACE ";" "\\;" labels "${ARG_LABELS}")
   gtest_discover_tests(${name}
     DISCOVERY_MODE PRE_TEST
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${labels}")
 endfunction()
 
 # Includes <dir>/<part>/CMakeLists.txt for each part that exists yet.

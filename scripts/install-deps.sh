@@ -11,6 +11,7 @@ PACKAGES=(
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev default-jdk-headless
   clang clang-format
   nftables iproute2 util-linux procps time
+  xvfb xauth libjchart2d-java
   python3
 )
 
