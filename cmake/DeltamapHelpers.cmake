@@ -35,8 +35,9 @@ function(deltamap_test name)
     DELTAMAP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
     DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-  # A list value would be split by gtest_discover_tests: escape the separators.
-  string(REPLACE ";" "\\;" labels "${ARG_LABELS}")
+  # gtest_discover_tests cannot pass a list property, so the labels travel as one label
+  # joined by ':' ("hal:threads"); `ctest -L threads` matches it (labels are regexes).
+  string(JOIN ":" labels ${ARG_LABELS})
   gtest_discover_tests(${name}
     DISCOVERY_MODE PRE_TEST
     PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${labels}")

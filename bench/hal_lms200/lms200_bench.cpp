@@ -70,7 +70,9 @@ void BM_EmulatorToDriver(benchmark::State& state) {
   const int count = static_cast<int>(state.range(1));
   hal::SteadyClock clock;
   sim::RoomRangeSource scene(6.0, 2.0, 3.0, 4.0);
-  auto emulator = sim::Lms200Emulator::create(&clock, &scene, {});
+  sim::Lms200EmulatorOptions emulator_options;
+  emulator_options.tx_lookahead_us = state.range(2);
+  auto emulator = sim::Lms200Emulator::create(&clock, &scene, emulator_options);
   if (!emulator.isOk()) {
     state.SkipWithError(emulator.status().message().c_str());
     return;
@@ -108,15 +110,24 @@ void BM_EmulatorToDriver(benchmark::State& state) {
   state.counters["line_limit_hz"] = baud / 10.0 / bytes;
   state.counters["crc_errors"] = static_cast<double>(stats.crc_errors);
   state.counters["reinit"] = static_cast<double>(stats.reinitialisations);
+  state.counters["bytes_lost"] = static_cast<double>(after.bytes_lost - before.bytes_lost);
+  const hal::Lms200DriverStats detailed = (*driver)->detailedStats();
+  state.counters["bad_scans"] = static_cast<double>(detailed.bad_scans);
+  state.counters["interbyte_timeouts"] = static_cast<double>(detailed.interbyte_timeouts);
   state.counters["duration_s"] = elapsed_s;
   (*driver)->stop();
   (*emulator)->stop();
 }
+// Args: baud, values per scan, emulator output lookahead (us; 0 = strict byte pacing).
 BENCHMARK(BM_EmulatorToDriver)
-    ->Args({38400, 181})
-    ->Args({38400, 361})
-    ->Args({500000, 181})
-    ->Args({500000, 361})
+    ->Args({38400, 181, 0})
+    ->Args({38400, 361, 0})
+    ->Args({500000, 181, 0})
+    ->Args({500000, 361, 0})
+    ->Args({38400, 181, 20000})
+    ->Args({38400, 361, 20000})
+    ->Args({500000, 181, 20000})
+    ->Args({500000, 361, 20000})
     ->Iterations(1)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);

@@ -114,7 +114,7 @@ void ScanInserter::traceClipped(double x0, double y0, double x1, double y1,
 
 void ScanInserter::planSector(int first, int last, double increment, bool ccw, double ox,
                               double oy) {
-  const int n = last - first;  // angular span n * increment <= 2π/3
+  const int n = last - first;  // angular span n * increment <= π
   if (n < 2) return;
   // Radius within which every cell fully inside the sector is crossed by some beam: beams
   // reach that far, and a unit cell within R subtends more than 2 asin(0.5 / R) > increment.
@@ -130,8 +130,12 @@ void ScanInserter::planSector(int first, int last, double increment, bool ccw, d
     // A beam at angle alpha from the nearer sector edge is farther than sqrt(2) cells from both
     // edge lines beyond sqrt(2) / sin(alpha): from there on every cell it touches is in the
     // sector.
-    const double alpha = std::min(k - first, last - k) * increment;
-    const double split_from = kSqrt2 / std::sin(alpha) + 0.01;
+    // sin(alpha) to each edge, from the cross products of the unit directions.
+    const double sin_lo = beam_ux_[lo] * beam_uy_[k] - beam_uy_[lo] * beam_ux_[k];
+    const double sin_hi = beam_ux_[k] * beam_uy_[hi] - beam_uy_[k] * beam_ux_[hi];
+    const double sin_alpha = std::min(sin_lo, sin_hi);
+    if (!(sin_alpha > 1e-3)) continue;
+    const double split_from = kSqrt2 / sin_alpha + 0.01;
     if (split_from < split_to) {
       split_from_[k] = split_from;
       split_to_[k] = split_to;
@@ -260,7 +264,9 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
   // leave that region (see fillSector).
   const double increment = std::abs(scan.angle_increment_rad);
   if (increment > 0.0 && increment < 0.5) {
-    const int chunk = std::max(2, static_cast<int>((2.0 * M_PI / 3.0) / increment));
+    // Sectors of at most half a turn: the fill region (disc ∩ two half-planes) stays convex
+    // (a 180° scan is one sector).
+    const int chunk = std::max(2, static_cast<int>(std::floor(M_PI / increment + 1e-9)));
     int i = 0;
     while (i < beams) {
       if (beam_state_[i] == kSkip) {

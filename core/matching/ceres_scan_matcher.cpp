@@ -62,8 +62,8 @@ CeresScanMatcher::CeresScanMatcher(const CeresScanMatcherOptions& options)
     : options_(options), autodiff_(functor_) {
   DELTAMAP_CHECK(options_.validate().isOk());
   solver_.options.max_num_iterations = options_.max_iterations + 1;  // counts the first update
-  solver_.options.parameter_tolerance = 1e-6;
-  solver_.options.function_tolerance = 1e-8;
+  solver_.options.parameter_tolerance = 1e-5;  // relative to |x|: ~0.1 mm in a 35 m map
+  solver_.options.function_tolerance = 1e-7;
   solver_.options.gradient_tolerance = 1e-10;
   residuals_.setZero();
   jacobian_.setZero();
@@ -102,8 +102,7 @@ bool CeresScanMatcher::match(const LikelihoodField& field, const Pose2& prior_T_
   if (!ok || !x.allFinite()) return false;
   result->T_map_robot = {x[0], x[1], normalizeAngle(x[2])};
   result->point_count = points.count;
-  estimateCovariance(x, result);
-  score(field, result->T_map_robot, points, &result->mean_likelihood, &result->near_fraction);
+  finish(x, result);
   return true;
 }
 
@@ -141,13 +140,27 @@ bool CeresScanMatcher::solveCeres(Eigen::Vector3d* x, ScanMatchResult* result) {
   return summary.IsSolutionUsable();
 }
 
-void CeresScanMatcher::estimateCovariance(const Eigen::Vector3d& x, ScanMatchResult* result) {
-  // Gauss–Newton covariance: σ² (JᵀJ)⁻¹ with σ² the residual variance per degree of freedom.
+void CeresScanMatcher::finish(const Eigen::Vector3d& x, ScanMatchResult* result) {
+  // One Jacobian evaluation at the solution gives both the quality (from the endpoint
+  // residuals, d = r / w) and the covariance.
   autodiff_(x.data(), residuals_.data(), jacobian_.data());
+  const int n = functor_.points->count;
+  const double inv_weight = 1.0 / functor_.point_weight;
+  const LikelihoodField& field = *functor_.field;
+  const double max_d = field.options().max_distance_m;
+  double sum = 0.0;
+  int near = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = std::min(std::max(residuals_[i] * inv_weight, 0.0), max_d);
+    sum += field.likelihoodForDistance(d);
+    if (d <= options_.near_distance_m) ++near;
+  }
+  result->mean_likelihood = sum / std::max(1, n);
+  result->near_fraction = static_cast<double>(near) / std::max(1, n);
+  // Gauss–Newton covariance: σ² (JᵀJ)⁻¹ with σ² the residual variance per degree of freedom.
   const Eigen::Matrix3d jtj = jacobian_.transpose() * jacobian_;
-  const int n = functor_.points->count + 3;
   const double sigma2 = residuals_.squaredNorm() / std::max(1, n - 3);
-  Eigen::Matrix3d information = jtj / std::max(sigma2, 1e-12);
+  const Eigen::Matrix3d information = jtj / std::max(sigma2, 1e-12);
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(information);
   if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
     result->covariance = ldlt.solve(Eigen::Matrix3d::Identity());

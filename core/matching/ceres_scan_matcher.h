@@ -45,7 +45,12 @@ class OccupiedSpaceCostFunctor {
                    const T* pose) {
     using std::cos;
     using std::sin;
-    const T c = cos(pose[2]), s = sin(pose[2]);
+    return compute(field, weight, px_m, py_m, pose, cos(pose[2]), sin(pose[2]));
+  }
+  // Same with cos θ and sin θ precomputed (one evaluation per scan instead of per point).
+  template <typename T>
+  static T compute(const LikelihoodField& field, double weight, double px_m, double py_m,
+                   const T* pose, const T& c, const T& s) {
     const T wx = pose[0] + c * px_m - s * py_m;
     const T wy = pose[1] + s * px_m + c * py_m;
     T distance_m;
@@ -104,7 +109,7 @@ struct CeresScanMatcherOptions {
   double occupied_space_weight = 10.0;  // per metre of distance, all endpoints (divided by √n)
   double translation_weight = 1.0;      // regulariser toward the prior, per metre
   double rotation_weight = 1.0;         // regulariser toward the prior, per radian
-  int max_iterations = 8;               // Levenberg–Marquardt iterations per match
+  int max_iterations = 5;               // Levenberg–Marquardt iterations per match
   double near_distance_m = 0.10;        // an endpoint this close to an occupied cell is "near"
   // true: solve with ceres::Problem / ceres::Solve (reference path, allocates per match);
   // false: ceres::TinySolver on fixed-size buffers (real-time path, allocation-free).
@@ -157,10 +162,13 @@ class CeresScanMatcher {
 
     template <typename T>
     bool operator()(const T* pose, T* residuals) const {
+      using std::cos;
+      using std::sin;
+      const T c = cos(pose[2]), s = sin(pose[2]);
       const int n = points->count;
       for (int i = 0; i < n; ++i) {
         residuals[i] = OccupiedSpaceCostFunctor::compute(*field, point_weight, points->x_m[i],
-                                                         points->y_m[i], pose);
+                                                         points->y_m[i], pose, c, s);
       }
       for (int i = n; i < kMaxBeams; ++i) residuals[i] = T(0.0);
       PosePriorCostFunctor::compute(prior, translation_weight, rotation_weight, pose,
@@ -175,7 +183,7 @@ class CeresScanMatcher {
 
   bool solveTiny(Eigen::Vector3d* x, ScanMatchResult* result);
   bool solveCeres(Eigen::Vector3d* x, ScanMatchResult* result);
-  void estimateCovariance(const Eigen::Vector3d& x, ScanMatchResult* result);
+  void finish(const Eigen::Vector3d& x, ScanMatchResult* result);
 
   CeresScanMatcherOptions options_;
   StackedFunctor functor_;

@@ -125,7 +125,8 @@ struct Scene {
   CellWindow region_a;          // part of a searched
   cv::Mat field;                // likelihood field of a's occupied cells over region_a
   cv::Mat distance;             // distance (cells) to a's nearest occupied cell over region_a
-  std::vector<cv::Point2f> occupied_b;  // occupied cell centres of b minus centre (subsampled)
+  std::vector<std::uint8_t> structure_b;  // per window_b cell: 1 = occupied structure cell
+  std::vector<cv::Point2f> occupied_b;    // structure cell centres of b minus centre (subsampled)
   std::vector<cv::Point2f> occupied_b_coarse;  // a sparser subsample for the first refinement
   bool local = false;
   CellTransform prior;
@@ -150,7 +151,7 @@ double fieldScore(const Scene& sc, const std::vector<cv::Point2f>& points, const
 }
 
 // Wall agreement above chance, in the spirit of Cohen's kappa: p1 is the fraction of the
-// second map's occupied cells (landing on known first-map cells) within kWallToleranceCells of
+// second map's structure cells (landing on known first-map cells) within kWallToleranceCells of
 // a first-map occupied cell, p0 the same fraction over all known cells of the overlap (what a
 // random placement would score); returns (p1 − p0) / (1 − p0), 0 without overlap. Also counts
 // the acceptance index's agree / disagree cells over the same overlap.
@@ -184,7 +185,10 @@ double occupiedAgreement(const Scene& sc, const CellTransform& t, std::int64_t* 
       const int rx = ix - sc.region_a.x0, ry = iy - sc.region_a.y0;
       if (rx < 0 || ry < 0 || rx >= sc.distance.cols || ry >= sc.distance.rows) continue;
       const bool near_wall = sc.distance.at<float>(ry, rx) <= kWallToleranceCells;
-      ++counts[vb == kOccupiedCell][near_wall];
+      const bool structure =
+          sc.structure_b[static_cast<std::size_t>(y - sc.window_b.y0) * sc.window_b.width() +
+                         (x - sc.window_b.x0)] != 0;
+      ++counts[structure][near_wall];
     }
   }
   *agree = same;
@@ -488,22 +492,57 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     cv::exp(distance, sc.field);
   }
 
-  // Occupied cells of the second map, relative to its centre (subsampled for refinement).
+  // Structure cells of the second map: occupied cells with an occupied 8-neighbour. Isolated
+  // occupied cells are mostly sensor speckle; when there is enough structure only it is used
+  // for refinement and for the wall agreement.
   {
-    std::int64_t total = 0;
     const int wb = second.geometry.width();
-    for (int y = sc.window_b.y0; y < sc.window_b.y1; ++y) {
-      for (int x = sc.window_b.x0; x < sc.window_b.x1; ++x) {
-        if (second.cells[static_cast<std::int64_t>(y) * wb + x] == kOccupiedCell) ++total;
+    const CellWindow& w = sc.window_b;
+    auto occupiedAt = [&](int x, int y) {
+      return x >= w.x0 && y >= w.y0 && x < w.x1 && y < w.y1 &&
+             second.cells[static_cast<std::int64_t>(y) * wb + x] == kOccupiedCell;
+    };
+    sc.structure_b.assign(static_cast<std::size_t>(w.width()) * w.height(), 0);
+    std::int64_t occupied = 0, structure = 0;
+    for (int y = w.y0; y < w.y1; ++y) {
+      for (int x = w.x0; x < w.x1; ++x) {
+        if (!occupiedAt(x, y)) continue;
+        ++occupied;
+        bool neighbour = false;
+        for (int dy = -1; dy <= 1 && !neighbour; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            if ((dx != 0 || dy != 0) && occupiedAt(x + dx, y + dy)) {
+              neighbour = true;
+              break;
+            }
+          }
+        }
+        if (neighbour) {
+          sc.structure_b[static_cast<std::size_t>(y - w.y0) * w.width() + (x - w.x0)] = 1;
+          ++structure;
+        }
       }
     }
+    constexpr std::int64_t kMinStructureCells = 20;
+    const bool use_structure = structure >= kMinStructureCells;
+    if (!use_structure) {
+      for (int y = w.y0; y < w.y1; ++y) {
+        for (int x = w.x0; x < w.x1; ++x) {
+          if (occupiedAt(x, y)) {
+            sc.structure_b[static_cast<std::size_t>(y - w.y0) * w.width() + (x - w.x0)] = 1;
+          }
+        }
+      }
+    }
+    const std::int64_t total = use_structure ? structure : occupied;
+    // Their centres relative to the window centre (subsampled for refinement).
     const std::int64_t stride = std::max<std::int64_t>(1, total / kMaxRefinementPoints + 1);
     const std::int64_t coarse_stride =
         std::max<std::int64_t>(1, total / kMaxCoarseRefinementPoints + 1);
     std::int64_t i = 0;
-    for (int y = sc.window_b.y0; y < sc.window_b.y1; ++y) {
-      for (int x = sc.window_b.x0; x < sc.window_b.x1; ++x) {
-        if (second.cells[static_cast<std::int64_t>(y) * wb + x] != kOccupiedCell) continue;
+    for (int y = w.y0; y < w.y1; ++y) {
+      for (int x = w.x0; x < w.x1; ++x) {
+        if (!sc.structure_b[static_cast<std::size_t>(y - w.y0) * w.width() + (x - w.x0)]) continue;
         const cv::Point2f p(static_cast<float>(x + 0.5 - sc.cbx),
                             static_cast<float>(y + 0.5 - sc.cby));
         if (i % stride == 0) sc.occupied_b.push_back(p);

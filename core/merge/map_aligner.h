@@ -21,11 +21,12 @@ struct MapAlignerOptions {
   double refine_rotation_step_deg = 0.25;      // first rotation step of the refinement
   double refine_translation_step_cells = 0.5;  // first translation step of the refinement
   double disagreement_weight = 4.0;            // ranking score = agree − weight · disagree
-  double min_acceptance = 0.9;                 // gate: acceptance index of the overlap
+  double min_acceptance = 0.95;                // gate: acceptance index of the overlap
   std::int64_t min_overlap_cells = 200;        // gate: cells known in both maps
   // Gate: wall agreement above chance, (p1 − p0) / (1 − p0), with p1 the fraction of the
-  // second map's occupied cells within 1 cell of an occupied cell of the first map and p0 that
-  // fraction for any known cell of the overlap. Free space agrees between any two warehouses,
+  // second map's structure cells (occupied with an occupied 8-neighbour; isolated cells are
+  // speckle) within 1 cell of an occupied cell of the first map and p0 that fraction for any
+  // known cell of the overlap. Free space agrees between any two warehouses,
   // so the acceptance index alone accepts unrelated maps; walls do not.
   double min_occupied_agreement = 0.5;
   // Gate: refuse when a distinct candidate (≥ 2° or ≥ 3 cells away) scores at least this

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -110,14 +111,19 @@ class RobotCollisions final : public CollisionChecker {
 class ProgressBar {
  public:
   ProgressBar(bool enabled, int run_index, int run_count, double total_s)
-      : enabled_(enabled), run_index_(run_index), run_count_(run_count), total_s_(total_s) {
+      : enabled_(enabled),
+        tty_(isatty(STDERR_FILENO) != 0),
+        run_index_(run_index),
+        run_count_(run_count),
+        total_s_(total_s) {
     start_us_ = wall_.now();
     last_us_ = start_us_ - 1000000;
   }
   void update(double sim_s, bool force) {
     if (!enabled_) return;
     const TimestampUs now = wall_.now();
-    if (!force && now - last_us_ < 250000) return;
+    // Redrawn in place on a terminal; one line every 30 s into a log file.
+    if (!force && now - last_us_ < (tty_ ? 250000 : 30000000)) return;
     last_us_ = now;
     const double wall_s = core::usToSeconds(now - start_us_);
     const double frac = std::clamp(sim_s / total_s_, 0.0, 1.0);
@@ -146,6 +152,7 @@ class ProgressBar {
   }
   hal::SteadyClock wall_;  // wall time only for the progress display and the speed-up figure
   bool enabled_;
+  bool tty_;
   int run_index_, run_count_;
   double total_s_;
   TimestampUs start_us_ = 0, last_us_ = 0;
@@ -355,6 +362,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     ctx.time_map = scenario.time_map;
     ctx.seed = rs + 3;
     ctx.peers = r->link.get();
+    ctx.clock = &r->clock;
     ctx.options = spec.brain_options;
     auto brain = BrainFactory::instance().create(spec.brain, ctx);
     if (!brain)

@@ -15,6 +15,7 @@
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
+#include "hal/interfaces/clock.h"
 #include "simulator/batch_runner/scenario.h"
 
 namespace deltamap::sim {
@@ -44,6 +45,7 @@ struct BrainContext {
   core::TimeMapOptions time_map;
   std::uint64_t seed = 1;
   PeerLink* peers = nullptr;  // never null when created by the runner
+  const hal::Clock* clock = nullptr;  // the robot's (simulated) local clock
   YAML::Node options;         // the scenario's brain_options for this robot
 };
 

@@ -49,7 +49,7 @@ void RoomRangeSource::ranges(core::TimestampUs /*t*/, double angle_min_rad,
 }
 
 core::Status Lms200EmulatorOptions::validate() const {
-  if (power_on_delay_us < 0 || configure_delay_us < 0) {
+  if (power_on_delay_us < 0 || configure_delay_us < 0 || tx_lookahead_us < 0) {
     return core::invalidArgument("lms200 emulator: delays must not be negative");
   }
   if (!(sweep_hz > 0.0 && sweep_hz <= 1000.0)) {
@@ -455,7 +455,8 @@ void Lms200Emulator::pumpOutput(core::TimestampUs now_us) {
   }
   const double byte_us = 10e6 / device_baud_.load();
   std::size_t count = 0;
-  while (count < tx_size_ && tx_next_byte_us_ <= static_cast<double>(now_us)) {
+  const double horizon_us = static_cast<double>(now_us + options_.tx_lookahead_us);
+  while (count < tx_size_ && tx_next_byte_us_ <= horizon_us) {
     ++count;
     tx_next_byte_us_ += byte_us;
   }
@@ -467,8 +468,11 @@ void Lms200Emulator::pumpOutput(core::TimestampUs now_us) {
     for (std::size_t i = 0; i < count; ++i) out[i] = static_cast<std::uint8_t>(rng_());
     local_stats_.garbled_bytes += count;
   }
-  pty_->write(out, count);  // a line with no listener just loses bytes
+  const long written = pty_->write(out, count);  // a line with no listener just loses bytes
   local_stats_.bytes_sent += count;
+  if (written < static_cast<long>(count)) {
+    local_stats_.bytes_lost += count - static_cast<std::size_t>(std::max(written, 0L));
+  }
   tx_head_ += count;
   tx_size_ -= count;
 }

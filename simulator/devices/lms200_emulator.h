@@ -54,6 +54,10 @@ struct Lms200EmulatorOptions {
   int angle_deg = 180;  // variant after power-on
   int resolution_cdeg = 100;
   std::uint32_t seed = 1;  // fault and garbling randomness
+  // Bytes are written to the pty when due at the line rate; a lookahead writes them up to
+  // this much earlier, so a descheduled emulator thread on a loaded machine does not open
+  // gaps longer than the driver's 35 ms inter-byte timeout (0: strict pacing).
+  std::int64_t tx_lookahead_us = 0;
 
   core::Status validate() const;
 };
@@ -81,6 +85,7 @@ struct Lms200EmulatorStats {
   std::uint64_t baud_changes = 0;
   std::uint64_t config_writes = 0;
   std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_lost = 0;  // the pty's input queue was full (host not reading)
 };
 
 // A SICK LMS200 on the master side of a pty, byte for byte (spec §A12): powers on at the

@@ -22,20 +22,30 @@ using testing::resample;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRes = 0.05;
 
-TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
-  constexpr int kTrials = 200;
+struct TrialStats {
+  int trials = 0, within = 0, accepted = 0, accepted_wrong = 0, refused = 0;
+};
+
+// Runs random trials: a 240 x 240 warehouse, a side x side Δ-map around its centre rotated up
+// to ±30° and shifted up to ±2 m, corrupted with flip_fraction flips (and blobs, a possibly
+// unobserved half-plane, new goods). Tolerance: 1 cell at the Δ-map centre and 1°.
+TrialStats runTrials(int trials, int side, double flip_fraction, std::uint32_t seed) {
   MapAligner aligner(MapAlignerOptions{});
-  std::mt19937 rng(20260514);
+  TrialStats stats;
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> angle(-30.0 * kPi / 180.0, 30.0 * kPi / 180.0);
   std::uniform_real_distribution<double> shift(-2.0, 2.0);
-  int within = 0, accepted = 0, accepted_wrong = 0, refused = 0;
+  int& within = stats.within;
+  int& accepted = stats.accepted;
+  int& accepted_wrong = stats.accepted_wrong;
+  int& refused = stats.refused;
+  stats.trials = trials;
   double min_correct_walls = 1.0, min_correct_acceptance = 1.0;
   std::vector<double> walls, ratios;
-  for (int trial = 0; trial < kTrials; ++trial) {
+  for (int trial = 0; trial < trials; ++trial) {
     const int map_side = 240;
-    const TriStateGrid map = makeWarehouse(map_side, map_side, kRes, 1000 + trial);
+    const TriStateGrid map = makeWarehouse(map_side, map_side, kRes, seed + trial);
     // The Δ-map: 160 x 160 cells centred on the map centre before the true transform.
-    const int side = 160;
     const double off = 0.5 * (map_side - side) * kRes;
     const GridGeometry delta_geometry =
         GridGeometry::create({off + 3.0, off - 1.5, 0.0}, kRes, side, side).value();
@@ -47,10 +57,11 @@ TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
     const double mcx = 0.5 * map_side * kRes + tx, mcy = 0.5 * map_side * kRes + ty;
     const Pose2 rot_about_centre = Pose2{mcx, mcy, phi}.compose(Pose2{-cbx, -cby, 0.0});
     TriStateGrid delta = resample(map, delta_geometry, rot_about_centre);
-    corrupt(&delta, &rng, 0.01);
+    corrupt(&delta, &rng, flip_fraction);
 
     Result<AlignmentResult> r = aligner.align(map, delta);
-    ASSERT_TRUE(r.isOk()) << r.status().toString();
+    EXPECT_TRUE(r.isOk()) << r.status().toString();
+    if (!r.isOk()) continue;
     double ex, ey, gx, gy;
     r->transform().transformPoint(cbx, cby, &ex, &ey);
     rot_about_centre.transformPoint(cbx, cby, &gx, &gy);
@@ -82,19 +93,34 @@ TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
         << rot_err_deg << "°";
   }
   std::printf("within tolerance and accepted: %d/%d, accepted %d (wrong %d), refused %d\n", within,
-              kTrials, accepted, accepted_wrong, refused);
+              trials, accepted, accepted_wrong, refused);
   std::printf("lowest acceptance / occupied agreement of a correct alignment: %.4f / %.3f\n",
               min_correct_acceptance, min_correct_walls);
   std::sort(walls.begin(), walls.end());
   std::sort(ratios.begin(), ratios.end());
   for (double q : {0.0, 0.05, 0.5}) {
+    if (walls.empty()) break;
     std::printf("walls q%.2f %.3f\n", q, walls[static_cast<int>(q * (walls.size() - 1))]);
   }
   for (double q : {0.5, 0.95, 1.0}) {
+    if (ratios.empty()) break;
     std::printf("ratio q%.2f %.3f\n", q, ratios[static_cast<int>(q * (ratios.size() - 1))]);
   }
-  EXPECT_GE(within, kTrials * 95 / 100);
-  EXPECT_EQ(accepted_wrong, 0);
+  return stats;
+}
+
+TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
+  const TrialStats stats = runTrials(200, 160, 0.01, 1000);
+  EXPECT_GE(stats.within, stats.trials * 95 / 100);
+  EXPECT_EQ(stats.accepted_wrong, 0);
+}
+
+// Small, very noisy Δ-maps: many alignments fail; every failure must be refused by the gate.
+TEST(MapAlignerAcceptanceTest, HardTrialsFailOnlyByRefusal) {
+  const TrialStats stats = runTrials(60, 64, 0.06, 5000);
+  EXPECT_EQ(stats.accepted_wrong, 0);
+  EXPECT_GT(stats.refused, 0);  // the gate is exercised
+  EXPECT_GT(stats.within, 0);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <string>
 
+#include "hal/files/ros_map.h"
 #include "simulator/batch_runner/batch_runner.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/batch_runner/scenario.h"
@@ -144,6 +145,45 @@ TEST(BatchRunnerTest, RunScenarioWritesEq5AcrossRuns) {
   auto summary = YAML::LoadFile(out + "/summary.yaml");
   EXPECT_EQ(summary["runs"].as<int>(), 2);
   EXPECT_EQ(summary["per_run"].size(), 2u);
+}
+
+TEST(BatchRunnerTest, RosMapAsStaticPartWithSlots) {
+  // A 12 × 8 m room saved as a ROS map, with two container slots given as rectangles.
+  const std::string dir = outDir("rosmap");
+  std::filesystem::create_directories(dir);
+  core::ProbabilityGrid room;
+  room.geometry = *core::GridGeometry::create({-1.0, -2.0, 0.0}, 0.05, 240, 160);
+  room.cells.assign(240 * 160, 0);
+  for (int y = 0; y < 160; ++y) {
+    for (int x = 0; x < 240; ++x) {
+      if (x < 4 || y < 4 || x >= 236 || y >= 156) room.cells[y * 240 + x] = 100;
+    }
+  }
+  ASSERT_TRUE(hal::saveRosMap(dir + "/room.yaml", room).isOk());
+  std::ofstream(dir + "/layout.yaml")
+      << "layout:\n  name: room\n  static_map: room.yaml\n"
+      << "  initial_fill: 1.0\n"
+      << "  slots:\n    - [6, 2, 1.2, 1.2]\n    - [8, 2, 1.2, 1.2]\n";
+  std::ofstream(dir + "/scenario.yaml")
+      << "scenario:\n  duration_s: 4\n  layout: layout.yaml\n"
+      << "  forklift: {period_s: 1, start_s: 1, clearance_m: 0.5}\n"
+      << "  robots:\n    - {name: solo, start: [1.0, 0.0, 0]}\n";
+  auto sc = loadScenarioFile(dir + "/scenario.yaml");
+  ASSERT_TRUE(sc.isOk()) << sc.status().toString();
+  RunnerOptions opt;
+  opt.progress = false;
+  RunResult rr;
+  ASSERT_TRUE(runOnce(*sc, 5, dir + "/out", opt, &rr, nullptr).isOk());
+  auto initial = hal::loadRosMap(dir + "/out/world_initial.yaml");
+  ASSERT_TRUE(initial.isOk()) << initial.status().toString();
+  EXPECT_TRUE(initial->geometry.sameAs(room.geometry));
+  const core::CellIndex slot = initial->geometry.worldToCell(6.6, 2.6);
+  const core::CellIndex free_cell = initial->geometry.worldToCell(4.0, 0.0);
+  const core::CellIndex wall = initial->geometry.worldToCell(-0.95, 0.0);
+  EXPECT_EQ(initial->cells[initial->geometry.linear(slot)], 100);
+  EXPECT_EQ(initial->cells[initial->geometry.linear(free_cell)], 0);
+  EXPECT_EQ(initial->cells[initial->geometry.linear(wall)], 100);
+  EXPECT_GE(rr.changes, 2);  // both slots emptied (then maybe refilled) by the forklift
 }
 
 // A test brain: drives straight, counts what it gets and talks to its team mates.
