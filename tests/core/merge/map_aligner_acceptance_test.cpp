@@ -29,8 +29,9 @@ struct TrialStats {
 // Runs random trials: a 240 x 240 warehouse, a side x side Δ-map around its centre rotated up
 // to ±30° and shifted up to ±2 m, corrupted with flip_fraction flips (and blobs, a possibly
 // unobserved half-plane, new goods). Tolerance: 1 cell at the Δ-map centre and 1°.
-TrialStats runTrials(int trials, int side, double flip_fraction, std::uint32_t seed) {
-  MapAligner aligner(MapAlignerOptions{});
+TrialStats runTrials(int trials, int side, double flip_fraction, std::uint32_t seed,
+                     const MapAlignerOptions& options) {
+  MapAligner aligner(options);
   TrialStats stats;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> angle(-30.0 * kPi / 180.0, 30.0 * kPi / 180.0);
@@ -110,14 +111,17 @@ TrialStats runTrials(int trials, int side, double flip_fraction, std::uint32_t s
 }
 
 TEST(MapAlignerAcceptanceTest, TwoHundredRandomTrials) {
-  const TrialStats stats = runTrials(200, 160, 0.01, 1000);
+  const TrialStats stats = runTrials(200, 160, 0.01, 1000, MapAlignerOptions{});
   EXPECT_GE(stats.within, stats.trials * 95 / 100);
   EXPECT_EQ(stats.accepted_wrong, 0);
 }
 
-// Small, very noisy Δ-maps: many alignments fail; every failure must be refused by the gate.
+// Small, very noisy Δ-maps (6% flipped cells, so the acceptance gate is lowered to 0.9): many
+// alignments fail; every failure must be refused by the gates.
 TEST(MapAlignerAcceptanceTest, HardTrialsFailOnlyByRefusal) {
-  const TrialStats stats = runTrials(60, 64, 0.06, 5000);
+  MapAlignerOptions options;
+  options.min_acceptance = 0.9;
+  const TrialStats stats = runTrials(60, 64, 0.06, 5000, options);
   EXPECT_EQ(stats.accepted_wrong, 0);
   EXPECT_GT(stats.refused, 0);  // the gate is exercised
   EXPECT_GT(stats.within, 0);
