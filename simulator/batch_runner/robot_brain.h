@@ -44,9 +44,9 @@ struct BrainContext {
   const core::TriStateGrid* initial_map = nullptr;
   core::TimeMapOptions time_map;
   std::uint64_t seed = 1;
-  PeerLink* peers = nullptr;  // never null when created by the runner
+  PeerLink* peers = nullptr;          // never null when created by the runner
   const hal::Clock* clock = nullptr;  // the robot's (simulated) local clock
-  YAML::Node options;         // the scenario's brain_options for this robot
+  YAML::Node options;                 // the scenario's brain_options for this robot
 };
 
 // The seam between the batch runner and a robot's software: the runner feeds sensor data
