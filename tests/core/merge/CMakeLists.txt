@@ -19,3 +19,8 @@ deltamap_test(team_merge_test
   SOURCES team_merge_test.cpp
   DEPS deltamap_core_merge
   LABELS core merge)
+deltamap_test(map_aligner_real_map_test
+  SOURCES map_aligner_real_map_test.cpp
+  DEPS deltamap_core_merge
+  LABELS core merge
+  TIMEOUT 300)
