@@ -14,7 +14,7 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 core::Status P2osDriverOptions::validate() const {
   const core::Status conv = conversion.validate();
   if (!conv.isOk()) return conv;
-  if (sync_reply_timeout_us <= 0 || sync_attempts < 3 || close_wait_us < 0 ||
+  if (sync_reply_timeout_us <= 0 || sync_attempts < 3 || probe_attempts < 0 || close_wait_us < 0 ||
       config_timeout_us <= 0) {
     return core::invalidArgument("p2os: handshake timeouts must be > 0 and sync_attempts >= 3");
   }
@@ -128,17 +128,13 @@ bool P2osDriver::waitPacket(core::TimestampUs deadline, p2os::PacketView* packet
   }
 }
 
-core::Status P2osDriver::connect() {
-  if (port_vanished_ || !port_->isOpen()) {
-    const core::Status reopened = port_->reopen();
-    if (!reopened.isOk()) return reopened;
-    port_vanished_ = false;
-  }
+core::Status P2osDriver::handshake(int attempts, p2os::RobotIdentity* identity_out) {
   port_->flush();
   parser_.reset();
   int step = 0;
+  int closes = 0;
   p2os::RobotIdentity identity;
-  for (int attempt = 0; attempt < options_.sync_attempts && step < 3; ++attempt) {
+  for (int attempt = 0; attempt < attempts && step < 3; ++attempt) {
     if (stop_requested_.load()) return core::Status(core::StatusCode::kUnavailable, "stopped");
     if (!sendCommand(static_cast<std::uint8_t>(step))) {
       return core::Status(core::StatusCode::kIoError, "p2os: cannot write to the serial port");
@@ -178,6 +174,8 @@ core::Status P2osDriver::connect() {
         parser_.reset();
         step = 0;
         answered = true;
+        // The robot answered: closing it does not use up an attempt (at most 3 times).
+        if (++closes <= 3) --attempt;
       }
     }
     if (port_vanished_) {
@@ -191,10 +189,52 @@ core::Status P2osDriver::connect() {
   }
   if (step < 3) {
     return core::Status(core::StatusCode::kUnavailable,
-                        "p2os: no SYNC answer from the robot after " +
-                            std::to_string(options_.sync_attempts) + " attempts at " +
-                            std::to_string(port_->baud()) + " baud");
+                        "p2os: no SYNC answer from the robot after " + std::to_string(attempts) +
+                            " attempts at " + std::to_string(port_->baud()) + " baud");
   }
+  *identity_out = identity;
+  return core::Status::ok();
+}
+
+core::Status P2osDriver::connect() {
+  if (port_vanished_ || !port_->isOpen()) {
+    const core::Status reopened = port_->reopen();
+    if (!reopened.isOk()) return reopened;
+    port_vanished_ = false;
+  }
+  if (connect_baud_ == 0) connect_baud_ = port_->baud();
+  // First the current rate (the one that worked last), then the start rate, then the others.
+  const int first_baud = port_->baud();
+  p2os::RobotIdentity identity;
+  core::Status synced = handshake(options_.sync_attempts, &identity);
+  if (!synced.isOk() && synced.code() == core::StatusCode::kUnavailable &&
+      options_.probe_attempts > 0 && !port_vanished_ && !stop_requested_.load()) {
+    // A robot left open by a killed client after HOSTBAUD still talks at that rate: probe the
+    // other rates (P2OS-ros order) and resync there.
+    const int probe_bauds[] = {connect_baud_, 9600, 38400, 19200, 115200, 57600};
+    int tried[6] = {first_baud, 0, 0, 0, 0, 0};
+    int tried_count = 1;
+    for (int baud : probe_bauds) {
+      if (std::find(tried, tried + tried_count, baud) != tried + tried_count) continue;
+      tried[tried_count++] = baud;
+      if (stop_requested_.load() || port_vanished_) break;
+      if (!port_->setBaud(baud).isOk()) continue;
+      {
+        std::lock_guard<std::mutex> lock(state_mutex_);
+        ++counters_.baud_probes;
+      }
+      if (handshake(options_.probe_attempts, &identity).isOk()) {
+        synced = core::Status::ok();
+        break;
+      }
+    }
+    if (!synced.isOk()) {
+      port_->setBaud(connect_baud_);
+      synced = core::Status(core::StatusCode::kUnavailable,
+                            synced.message() + " (also probed 9600..115200 baud)");
+    }
+  }
+  if (!synced.isOk()) return synced;
 
   p2os::ConversionOptions conversion = options_.conversion;
   if (options_.conversion_from_robot) {

@@ -28,7 +28,10 @@ struct P2osDriverOptions {
   bool request_config = true;  // ask for a CONFIGpac after OPEN (optional reply)
   int switch_to_baud = 0;      // after connecting, HOSTBAUD to this rate if the robot allows
   std::int64_t sync_reply_timeout_us = 500000;  // per SYNC echo
-  int sync_attempts = 12;                       // SYNC packets sent per connection attempt
+  int sync_attempts = 8;                        // SYNC packets sent per connection attempt
+  // SYNC packets per other line rate tried when the connect rate gets no answer (a robot left
+  // at a HOSTBAUD rate by a killed client); 0 disables probing.
+  int probe_attempts = 3;
   std::int64_t close_wait_us = 400000;  // after CLOSE to a robot still open (P2OS-ros: 400 ms)
   std::int64_t config_timeout_us = 1000000;
   std::int64_t keepalive_period_us = 500000;  // re-send the command or PULSE (ARIA: 500 ms)
@@ -54,6 +57,7 @@ struct P2osCounters {
   std::uint64_t stale_sessions_closed = 0;  // CLOSE sent to a robot still open
   std::uint64_t sync_timeouts = 0;
   std::uint64_t out_of_sequence = 0;
+  std::uint64_t baud_probes = 0;  // handshakes tried at another line rate
   std::uint64_t baud_switches = 0;
   std::uint64_t baud_switch_failures = 0;
   std::uint64_t keepalives = 0;
@@ -110,6 +114,7 @@ class P2osDriver final : public MobileBase {
   };
 
   core::Status connect();
+  core::Status handshake(int attempts, p2os::RobotIdentity* identity);
   bool waitPacket(core::TimestampUs deadline, p2os::PacketView* packet);
   bool readSome(std::int64_t timeout_us);
   bool sendCommand(std::uint8_t command);
@@ -136,6 +141,7 @@ class P2osDriver final : public MobileBase {
   core::TimestampUs next_reconnect_us_ = 0;
   std::int64_t backoff_us_ = 0;
   bool port_vanished_ = false;
+  int connect_baud_ = 0;  // the port's rate at start(): every (re)connect begins there
 
   std::thread thread_;
   std::atomic<bool> stop_requested_{false};

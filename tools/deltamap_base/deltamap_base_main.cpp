@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
   bool no_config = false;
   int switch_baud = 0;
   int sync_timeout_ms = 500;
-  int sync_attempts = 12;
+  int sync_attempts = 8;
+  int probe_attempts = 3;
   app.add_option("--port", port_path, "serial device (e.g. /dev/ttyUSB0 or a pty)")->required();
   app.add_option("--baud", baud, "line rate at connect")
       ->check(CLI::IsMember({9600, 19200, 38400, 57600, 115200}));
@@ -52,6 +53,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--sync-attempts", sync_attempts, "SYNC packets before giving up")
       ->check(CLI::Range(3, 1000));
+  app.add_option("--probe-attempts", probe_attempts,
+                 "SYNC packets per other baud rate tried when --baud gets no answer (0: none)")
+      ->check(CLI::Range(0, 100));
   CLI11_PARSE(app, argc, argv);
 
   auto port = hal::TermiosSerialPort::open(port_path, baud);
@@ -66,6 +70,7 @@ int main(int argc, char** argv) {
   options.switch_to_baud = switch_baud;
   options.sync_reply_timeout_us = static_cast<std::int64_t>(sync_timeout_ms) * 1000;
   options.sync_attempts = sync_attempts;
+  options.probe_attempts = probe_attempts;
   const core::Status valid = options.validate();
   if (!valid.isOk()) {
     std::fprintf(stderr, "deltamap-base: %s\n", valid.message().c_str());

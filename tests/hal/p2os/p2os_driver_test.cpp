@@ -221,6 +221,7 @@ TEST(P2osDriverTest, NothingAnswersGivesUnavailableWithMessage) {
   SteadyClock clock;
   P2osDriverOptions options = fastOptions();
   options.sync_attempts = 3;
+  options.probe_attempts = 0;
   P2osDriver driver(&port, &clock, options);
   const core::Status s = driver.start();
   EXPECT_EQ(s.code(), core::StatusCode::kUnavailable);
@@ -230,6 +231,34 @@ TEST(P2osDriverTest, NothingAnswersGivesUnavailableWithMessage) {
   EXPECT_EQ(driver.counters().sync_timeouts, 3u);
   // Three SYNC0 and nothing else.
   EXPECT_EQ(port.written(), hex("FA FB 03 00 00 00 FA FB 03 00 00 00 FA FB 03 00 00 00"));
+}
+
+TEST(P2osDriverTest, ProbesOtherRatesThenRestoresTheStartRate) {
+  FakeSerialPort port;
+  SteadyClock clock;
+  P2osDriverOptions options = fastOptions();
+  options.sync_attempts = 3;
+  options.probe_attempts = 2;
+  P2osDriver driver(&port, &clock, options);
+  const core::Status s = driver.start();
+  EXPECT_EQ(s.code(), core::StatusCode::kUnavailable);
+  EXPECT_NE(s.message().find("also probed"), std::string::npos) << s.message();
+  EXPECT_EQ(driver.counters().baud_probes, 4u);  // 38400, 19200, 115200, 57600
+  EXPECT_EQ(driver.counters().sync_timeouts, 3u + 4u * 2u);
+  EXPECT_EQ(port.baud(), 9600);
+}
+
+TEST(P2osDriverTest, FindsARobotLeftAtAnotherRate) {
+  FakeSerialPort port;
+  ScriptedRobot robot(&port);
+  robot.setHook([&](const Received&) { return port.baud() != 19200; });  // deaf elsewhere
+  SteadyClock clock;
+  P2osDriverOptions options = fastOptions();
+  options.sync_attempts = 3;
+  P2osDriver driver(&port, &clock, options);
+  ASSERT_TRUE(driver.start().isOk());
+  EXPECT_EQ(port.baud(), 19200);
+  EXPECT_EQ(driver.counters().baud_probes, 2u);  // 38400, then 19200
 }
 
 TEST(P2osDriverTest, HandshakeSendsTheSpecSequence) {

@@ -440,12 +440,38 @@ TEST(P2osHilTest, HostBaudSwitch) {
   EXPECT_GT(samples.size(), 5u);
 }
 
+TEST(P2osHilTest, RobotLeftOpenAtHostBaudRateIsFoundByProbing) {
+  Rig rig;
+  // A previous client switched the robot to 38400 and died without CLOSE.
+  rig.sendCommand(p2os::kSync0);
+  rig.sendCommand(p2os::kSync1);
+  rig.sendCommand(p2os::kSync2);
+  rig.sendCommand(p2os::kOpen);
+  ASSERT_TRUE(waitFor([&] { return rig.emulator_->isOpen(); }));
+  std::uint8_t buf[16];
+  std::size_t n = 0;
+  ASSERT_EQ(p2os::encodeIntCommand(p2os::kHostBaud, 2, buf, sizeof(buf), &n),
+            p2os::CodecStatus::kOk);
+  rig.sendRaw(buf, n);
+  ASSERT_TRUE(waitFor([&] { return rig.emulator_->hostBaud() == 38400; }));
+  hal::P2osDriverOptions options = fastDriverOptions();
+  options.sync_attempts = 3;
+  hal::P2osDriver& driver = rig.makeDriver(options);
+  ASSERT_TRUE(driver.start().isOk());
+  EXPECT_EQ(rig.port_->baud(), 38400);
+  EXPECT_GE(driver.counters().baud_probes, 1u);
+  EXPECT_GE(driver.counters().stale_sessions_closed, 1u);
+  EXPECT_EQ(rig.emulator_->counters().sessions_opened, 2u);
+  EXPECT_GT(rig.collect(0.2).size(), 3u);
+}
+
 TEST(P2osHilTest, WrongLineRateMeansNoAnswer) {
   sim::P2osEmulatorOptions emulator_options = fastEmulatorOptions();
   emulator_options.initial_baud = 19200;  // the driver stays at 9600
   Rig rig(emulator_options);
   hal::P2osDriverOptions options = fastDriverOptions();
   options.sync_attempts = 3;
+  options.probe_attempts = 0;
   options.sync_reply_timeout_us = 50000;
   hal::P2osDriver& driver = rig.makeDriver(options);
   const core::Status s = driver.start();
