@@ -1,8 +1,44 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 
 #include "simulator/dynamics/diff_drive.h"
+
+// Counts every heap allocation of the process (C and C++, CVODE included) by interposing
+// malloc and friends over glibc's implementations. Sanitizers own malloc themselves, so under
+// them the allocation test is not built.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define DELTAMAP_COUNT_ALLOCATIONS 0
+#else
+#define DELTAMAP_COUNT_ALLOCATIONS 1
+#endif
+
+#if DELTAMAP_COUNT_ALLOCATIONS
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+}
+namespace {
+std::atomic<long> g_allocations{0};
+}
+extern "C" {
+void* malloc(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, size);
+}
+}
+#endif
 
 namespace deltamap::sim {
 namespace {
@@ -135,6 +171,26 @@ TEST(DiffDriveTest, ReinitialisesOnlyOnDiscontinuities) {
   EXPECT_EQ(drive.reinitCount(), 2);
   EXPECT_EQ(drive.failureCount(), 0);
 }
+
+#if DELTAMAP_COUNT_ALLOCATIONS
+TEST(DiffDriveTest, StepsAndRestartsDoNotAllocate) {
+  DiffDrive drive(DiffDriveOptions{}, {1.0, 1.0, 0.0});
+  WallAtX wall(3.0);
+  drive.command(0.5, 0.2);
+  drive.advance(0.01, &wall);  // first use outside the measured window
+  const long before = g_allocations.load();
+  for (int k = 0; k < 2000; ++k) {
+    if (k % 10 == 0) drive.command(0.6, (k / 10) % 2 == 0 ? 0.4 : -0.4);  // reinit each time
+    ASSERT_TRUE(drive.advance(0.01, &wall));
+  }
+  const long after = g_allocations.load();
+  EXPECT_GT(drive.reinitCount(), 150);
+  EXPECT_EQ(after - before, 0);
+  void* probe = std::malloc(16);  // the counter itself works
+  EXPECT_GT(g_allocations.load(), after);
+  std::free(probe);
+}
+#endif
 
 TEST(DiffDriveOptionsTest, ValidateRejectsBadValues) {
   DiffDriveOptions o;
