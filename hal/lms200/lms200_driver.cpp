@@ -138,11 +138,13 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
     }
     const core::TimestampUs deadline = clock_->now() + timeout_us;
     bool retry = false;
-    bool nak_pending = false;  // a 0x15 ended the last chunk; real only if silence follows
+    // A NAK, or a corrupted / truncated telegram, while waiting is most likely the answer to
+    // our request: ask again as soon as the line goes quiet instead of waiting for the
+    // timeout. While a stream is still in flight the line never goes quiet, and stray 0x15
+    // bytes or damaged scans there must not count (GearBox ignores them).
+    bool nak_pending = false;  // a 0x15 ended the last chunk
+    const std::uint64_t damaged_at_start = damagedTelegrams();
     while (!retry && !stop_requested_.load()) {
-      // A corrupted or truncated telegram while waiting is most likely our reply: ask again
-      // at once instead of waiting for the timeout.
-      const std::uint64_t damaged_before = damagedTelegrams();
       const core::TimestampUs now = clock_->now();
       if (now >= deadline) break;
       const long n =
@@ -156,14 +158,10 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
       if (n == 0) {
         parser_.expire(t);
         if (nak_pending) {
-          // The LMS sends a bare NAK and nothing else; stray 0x15 bytes inside a stream are
-          // followed by more data (GearBox ignores them).
           last = core::dataLoss("lms200: NAK for command " + hexByte(request[4]));
           retry = true;
-          continue;
-        }
-        if (damagedTelegrams() != damaged_before) {
-          last = core::dataLoss("lms200: truncated reply to command " + hexByte(request[4]));
+        } else if (damagedTelegrams() != damaged_at_start) {
+          last = core::dataLoss("lms200: damaged reply to command " + hexByte(request[4]));
           retry = true;
         }
         continue;
@@ -197,10 +195,6 @@ core::Status Lms200Driver::transact(const std::uint8_t* request, std::size_t siz
         }
       }
       nak_pending = saw_nak && chunk_[n - 1] == lms200::kNak && parser_.pendingBytes() == 0;
-      if (!retry && damagedTelegrams() != damaged_before) {
-        last = core::dataLoss("lms200: corrupted reply to command " + hexByte(request[4]));
-        retry = true;
-      }
     }
     if (!retry) {
       std::lock_guard<std::mutex> lock(mutex_);

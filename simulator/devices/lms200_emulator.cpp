@@ -141,6 +141,11 @@ core::TimestampUs Lms200Emulator::scanPeriodUs() const {
   return static_cast<core::TimestampUs>(std::llround(interlace * 1e6 / options_.sweep_hz));
 }
 
+bool Lms200Emulator::lineIdle(core::TimestampUs now_us) const {
+  // Empty queue and the last byte has left at the line rate (not just been written ahead).
+  return tx_size_ == 0 && tx_next_byte_us_ <= static_cast<double>(now_us);
+}
+
 void Lms200Emulator::powerOn(core::TimestampUs now_us) {
   tx_head_ = 0;
   tx_size_ = 0;
@@ -200,7 +205,7 @@ void Lms200Emulator::run() {
         }
         next_scan_us_ += scanPeriodUs();
         local_stats_.scans_dropped += missed;
-        if (tx_size_ == 0 && now >= silent_until_us_) {
+        if (lineIdle(now) && now >= silent_until_us_) {
           queueScan(now, false);
         } else {
           local_stats_.scans_dropped += 1;
@@ -208,7 +213,7 @@ void Lms200Emulator::run() {
       }
     }
     pumpOutput(now);
-    if (tx_size_ == 0) {
+    if (lineIdle(clock_->now())) {
       if (pending_baud_ != 0) {
         device_baud_.store(pending_baud_);
         pending_baud_ = 0;
@@ -446,7 +451,7 @@ void Lms200Emulator::queueScan(core::TimestampUs now_us, bool with_ack) {
 
 void Lms200Emulator::pumpOutput(core::TimestampUs now_us) {
   if (tx_size_ == 0) {
-    tx_next_byte_us_ = static_cast<double>(now_us);
+    tx_next_byte_us_ = std::max(tx_next_byte_us_, static_cast<double>(now_us));
     return;
   }
   if (now_us < silent_until_us_) {

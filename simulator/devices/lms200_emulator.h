@@ -141,6 +141,7 @@ class Lms200Emulator {
   void queueScan(core::TimestampUs now_us, bool with_ack);
   void pumpOutput(core::TimestampUs now_us);
   int hostBaud() const;
+  bool lineIdle(core::TimestampUs now_us) const;
   core::TimestampUs scanPeriodUs() const;
 
   hal::Clock* clock_;

@@ -166,7 +166,9 @@ TEST(Lms200HilTest, StartsFromPowerOnAndSwitches9600To38400) {
   // At 38400 a 181-value telegram takes 97 ms: the emulator must drop most 75 Hz scans.
   EXPECT_GT(rig.emulator_->stats().scans_dropped, 0u);
   rig.driver_->stop();
-  // Shutdown returns the LMS to 9600 and stops the stream (§A11.9).
+  // Shutdown returns the LMS to 9600 and stops the stream (§A11.9); the device switches once
+  // the last byte of its reply has left at the old rate.
+  for (int i = 0; i < 100 && rig.emulator_->deviceBaud() != 9600; ++i) usleep(1000);
   EXPECT_EQ(rig.emulator_->deviceBaud(), 9600);
   EXPECT_EQ(rig.emulator_->mode(), lms::kModeOnRequest);
   EXPECT_EQ(rig.port_->baud(), 9600);
