@@ -342,6 +342,9 @@ Status MapAlignerOptions::validate() const {
   if (!(min_occupied_agreement >= 0.0 && min_occupied_agreement <= 1.0)) {
     return invalidArgument("MapAligner: min_occupied_agreement must be in [0, 1]");
   }
+  if (max_correlation_cells < 1024) {
+    return invalidArgument("MapAligner: max_correlation_cells must be >= 1024");
+  }
   if (min_overlap_cells < 0) return invalidArgument("MapAligner: min_overlap_cells must be >= 0");
   if (!(max_ambiguity_ratio > 0.0) || std::isnan(max_ambiguity_ratio)) {
     return invalidArgument("MapAligner: max_ambiguity_ratio must be > 0");
@@ -562,7 +565,15 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   const double direct_cost =
       static_cast<double>(sc.occupied_b.size()) * (2 * reach + 1) * (2 * reach + 1);
   const double fft_cost = 4.0 * pw * ph * std::log2(static_cast<double>(pw) * ph);
-  if (sc.local && direct_cost < fft_cost) {
+  const bool direct = sc.local && direct_cost < fft_cost;
+  if (!direct && static_cast<std::int64_t>(pw) * ph > opt.max_correlation_cells) {
+    return Status(StatusCode::kOutOfRange, "MapAligner: correlation of " + std::to_string(pw) +
+                                               "x" + std::to_string(ph) +
+                                               " cells exceeds max_correlation_cells " +
+                                               std::to_string(opt.max_correlation_cells) +
+                                               " (align a smaller window or give a prior)");
+  }
+  if (direct) {
     const int n = 2 * reach + 1;
     cv::Mat correlation(n, n, CV_32F);
     std::vector<cv::Point> pixels(sc.occupied_b.size());

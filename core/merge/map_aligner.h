@@ -32,6 +32,9 @@ struct MapAlignerOptions {
   // Gate: refuse when a distinct candidate (≥ 2° or ≥ 3 cells away) scores at least this
   // fraction of the best one (a repetitive scene gives no unique answer). > 1 disables.
   double max_ambiguity_ratio = 0.97;
+  // Bound on the FFT correlation image (cells, padded region + rotated second map); larger
+  // global alignments are refused (kOutOfRange) rather than allocating gigabytes.
+  std::int64_t max_correlation_cells = 32LL * 1024 * 1024;
   Status validate() const;
 };
 

@@ -6,11 +6,12 @@ deltamap_test(map_aligner_test
   SOURCES map_aligner_test.cpp
   DEPS deltamap_core_merge
   LABELS core merge)
+# 260 alignments: ~20 s CPU in Release; the timeout leaves room for sanitizer builds.
 deltamap_test(map_aligner_acceptance_test
   SOURCES map_aligner_acceptance_test.cpp
   DEPS deltamap_core_merge
   LABELS core merge
-  TIMEOUT 300)
+  TIMEOUT 900)
 deltamap_test(delta_merge_test
   SOURCES delta_merge_test.cpp
   DEPS deltamap_core_merge

@@ -159,6 +159,11 @@ TEST(MapAlignerTest, MalformedGridAndOptionsAreErrors) {
   bad.min_acceptance = 1.5;
   EXPECT_FALSE(bad.validate().isOk());
   EXPECT_FALSE(MapAligner(bad).align(a, a).isOk());
+  MapAlignerOptions small_fft;
+  small_fft.max_correlation_cells = 4096;  // far below the 120 x 120 map's padded correlation
+  const Result<AlignmentResult> too_big = MapAligner(small_fft).align(a, a);
+  ASSERT_FALSE(too_big.isOk());
+  EXPECT_EQ(too_big.status().code(), StatusCode::kOutOfRange);
 }
 
 TEST(MapAlignerTest, RefusesUnrelatedMaps) {
