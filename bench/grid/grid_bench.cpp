@@ -3,6 +3,7 @@
 // (0.5°), 8 m range.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -66,10 +67,12 @@ Scan expectedScan(const TriStateGrid& map, const Pose2& pose) {
   return s;
 }
 
-// Robot in the middle of the central vertical corridor, looking along it (+y).
-const Pose2 kCorridorPose{17.5, 9.0, M_PI / 2};
+// Robot in the middle of the central vertical corridor, looking along it (+y). Poses are a few
+// mm / mrad off round numbers, as real poses are (a laser exactly on a cell corner makes many
+// boundaries exact ties, which take the slower exact path; ~7% slower, see the report).
+const Pose2 kCorridorPose{17.5123, 9.0311, M_PI / 2 + 0.0123};
 // Robot at the central crossing, looking along +x.
-const Pose2 kCrossingPose{17.5, 17.5, 0.0};
+const Pose2 kCrossingPose{17.4871, 17.5234, 0.0077};
 
 void insertBench(benchmark::State& state, const Pose2& pose, bool worst_case) {
   const TriStateGrid map = warehouse();
@@ -105,9 +108,11 @@ void BM_InsertScanCrossing(benchmark::State& state) { insertBench(state, kCrossi
 void BM_InsertScanWorstCaseAll8m(benchmark::State& state) {
   insertBench(state, kCrossingPose, true);
 }
-BENCHMARK(BM_InsertScanCorridor);
-BENCHMARK(BM_InsertScanCrossing);
-BENCHMARK(BM_InsertScanWorstCaseAll8m);
+// The machine is shared: besides mean / median over repetitions, report the minimum.
+double minOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+BENCHMARK(BM_InsertScanCorridor)->Repetitions(5)->ComputeStatistics("min", minOf);
+BENCHMARK(BM_InsertScanCrossing)->Repetitions(5)->ComputeStatistics("min", minOf);
+BENCHMARK(BM_InsertScanWorstCaseAll8m)->Repetitions(5)->ComputeStatistics("min", minOf);
 
 void BM_TimeMapStepLazy(benchmark::State& state) {
   TimeMap tm(warehouseGeometry(), TimeMapOptions{});
@@ -116,7 +121,7 @@ void BM_TimeMapStepLazy(benchmark::State& state) {
     benchmark::DoNotOptimize(tm.accumulator());
   }
 }
-BENCHMARK(BM_TimeMapStepLazy);
+BENCHMARK(BM_TimeMapStepLazy)->Repetitions(3)->ComputeStatistics("min", minOf);
 
 void BM_TimeMapStepNaive(benchmark::State& state) {
   std::vector<double> values(static_cast<std::size_t>(kCells) * kCells, 1.0);
@@ -127,7 +132,7 @@ void BM_TimeMapStepNaive(benchmark::State& state) {
   }
   benchmark::DoNotOptimize(values.data());
 }
-BENCHMARK(BM_TimeMapStepNaive);
+BENCHMARK(BM_TimeMapStepNaive)->Repetitions(3)->ComputeStatistics("min", minOf);
 
 void BM_CastRayScan(benchmark::State& state) {
   const TriStateGrid map = warehouse();
@@ -142,7 +147,7 @@ void BM_CastRayScan(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * scan.beam_count);
 }
-BENCHMARK(BM_CastRayScan);
+BENCHMARK(BM_CastRayScan)->Repetitions(3)->ComputeStatistics("min", minOf);
 
 void BM_CastRayScanOccupancyGrid(benchmark::State& state) {
   const TriStateGrid map = warehouse();
@@ -159,7 +164,7 @@ void BM_CastRayScanOccupancyGrid(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * scan.beam_count);
 }
-BENCHMARK(BM_CastRayScanOccupancyGrid);
+BENCHMARK(BM_CastRayScanOccupancyGrid)->Repetitions(3)->ComputeStatistics("min", minOf);
 
 }  // namespace
 }  // namespace deltamap::core

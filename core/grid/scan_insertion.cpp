@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <sstream>
 
 #include "core/common/check.h"
@@ -73,11 +76,26 @@ void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, Tim
       std::memset(marks + i, 0, 8);
       if (((chunk - kLow) & ~chunk & kHigh) == 0) {  // no zero byte: all 8 cells marked
         if constexpr (kOccupancy) {
+#if defined(__SSE2__)
+          // Mark bytes (1 miss, 2 hit) widened to 16 bits; delta = miss, or hit where 2.
+          const __m128i m16 = _mm_unpacklo_epi8(
+              _mm_loadl_epi64(reinterpret_cast<const __m128i*>(&chunk)), _mm_setzero_si128());
+          const __m128i is_hit = _mm_cmpeq_epi16(m16, _mm_set1_epi16(2));
+          const __m128i d = _mm_add_epi16(
+              _mm_set1_epi16(delta[1]),
+              _mm_and_si128(is_hit,
+                            _mm_set1_epi16(static_cast<std::int16_t>(delta[2] - delta[1]))));
+          __m128i* o = reinterpret_cast<__m128i*>(occ + i);
+          const __m128i v = _mm_adds_epi16(_mm_loadu_si128(o), d);
+          _mm_storeu_si128(o,
+                           _mm_min_epi16(_mm_max_epi16(v, _mm_set1_epi16(lo)), _mm_set1_epi16(hi)));
+#else
           for (int j = 0; j < 8; ++j) {
             const std::uint8_t m = static_cast<std::uint8_t>(chunk >> (8 * j));
             const int v = occ[i + j] + (m == 2 ? delta[2] : delta[1]);
             occ[i + j] = static_cast<std::int16_t>(v < lo ? lo : (v > hi ? hi : v));
           }
+#endif
         }
         if constexpr (kTimeMap) {
           for (int j = 0; j < 8; ++j) stamps[i + j] = g;
@@ -129,18 +147,16 @@ void ScanInserter::planSector(int first, int last, double increment, bool ccw, d
   for (int k = first + 1; k < last; ++k) {
     // A beam at angle alpha from the nearer sector edge is farther than sqrt(2) cells from both
     // edge lines beyond sqrt(2) / sin(alpha): from there on every cell it touches is in the
-    // sector.
-    // sin(alpha) to each edge, from the cross products of the unit directions.
+    // sector. sin(alpha) to each edge comes from the cross products of the unit directions.
     const double sin_lo = beam_ux_[lo] * beam_uy_[k] - beam_uy_[lo] * beam_ux_[k];
     const double sin_hi = beam_ux_[k] * beam_uy_[hi] - beam_uy_[k] * beam_ux_[hi];
     const double sin_alpha = std::min(sin_lo, sin_hi);
     if (!(sin_alpha > 1e-3)) continue;
     const double split_from = kSqrt2 / sin_alpha + 0.01;
-    if (split_from < split_to) {
-      split_from_[k] = split_from;
-      split_to_[k] = split_to;
-      any = true;
-    }
+    if (split_from >= split_to) continue;
+    any = true;
+    split_from_[k] = split_from;
+    split_to_[k] = split_to;
   }
   if (!any) return;
   last_filled_cells_ +=
@@ -155,6 +171,8 @@ std::int64_t ScanInserter::fillSector(double ox, double oy, double lo_x, double 
   // intervals the region cuts from the row's lower and upper lines.
   constexpr double kMargin = 1e-6;
   const int width = geometry_.width(), height = geometry_.height();
+  const double lo_slope = lo_y != 0.0 ? lo_x / lo_y : 0.0;
+  const double hi_slope = hi_y != 0.0 ? hi_x / hi_y : 0.0;
   auto interval = [&](double c, double* l, double* u) {
     const double dy = c - oy;
     const double d2 = radius * radius - dy * dy;
@@ -164,30 +182,42 @@ std::int64_t ScanInserter::fillSector(double ox, double oy, double lo_x, double 
     *u = ox + hw;
     // cross(lo, p - o) >= 0
     if (lo_y > 0.0) {
-      *u = std::min(*u, ox + lo_x * dy / lo_y);
+      *u = std::min(*u, ox + lo_slope * dy);
     } else if (lo_y < 0.0) {
-      *l = std::max(*l, ox + lo_x * dy / lo_y);
+      *l = std::max(*l, ox + lo_slope * dy);
     } else if (lo_x * dy < 0.0) {
       return false;
     }
     // cross(p - o, hi) >= 0
     if (hi_y > 0.0) {
-      *l = std::max(*l, ox + hi_x * dy / hi_y);
+      *l = std::max(*l, ox + hi_slope * dy);
     } else if (hi_y < 0.0) {
-      *u = std::min(*u, ox + hi_x * dy / hi_y);
+      *u = std::min(*u, ox + hi_slope * dy);
     } else if (hi_x * dy > 0.0) {
       return false;
     }
     return *l < *u;
   };
-  const int y_begin = std::max(0, static_cast<int>(std::floor(oy - radius)));
-  const int y_end = std::min(height - 1, static_cast<int>(std::floor(oy + radius)));
+  // Rows spanned by the sector: the origin, both edge ends, and the top / bottom of the disc
+  // when the cone contains straight up / down.
+  double y_min = std::min({oy, oy + radius * lo_y, oy + radius * hi_y});
+  double y_max = std::max({oy, oy + radius * lo_y, oy + radius * hi_y});
+  if (lo_x >= 0.0 && hi_x <= 0.0) y_max = oy + radius;  // cross(lo, up) >= 0, cross(up, hi) >= 0
+  if (lo_x <= 0.0 && hi_x >= 0.0) y_min = oy - radius;  // the same for straight down
+  const int y_begin = std::max(0, static_cast<int>(std::floor(y_min)));
+  const int y_end = std::min(height - 1, static_cast<int>(std::floor(y_max)));
   std::int64_t filled = 0;
+  double l0 = 0.0, u0 = 0.0;
+  bool ok0 = y_begin <= y_end && interval(y_begin, &l0, &u0);
   for (int cy = y_begin; cy <= y_end; ++cy) {
-    double l0, u0, l1, u1;
-    if (!interval(cy, &l0, &u0) || !interval(cy + 1.0, &l1, &u1)) continue;
+    double l1 = 0.0, u1 = 0.0;
+    const bool ok1 = interval(cy + 1.0, &l1, &u1);
+    const bool row_ok = ok0 && ok1;
     const double l = std::max(l0, l1) + kMargin, u = std::min(u0, u1) - kMargin;
-    if (!(l < u) || u < 1.0 || l > width) continue;
+    ok0 = ok1;
+    l0 = l1;
+    u0 = u1;
+    if (!row_ok || !(l < u) || u < 1.0 || l > width) continue;
     const int x_begin = std::max(0, static_cast<int>(std::ceil(l)));
     const int x_end = std::min(width - 1, static_cast<int>(std::floor(u)) - 1);
     if (x_begin > x_end) continue;

@@ -53,7 +53,8 @@ class ScanInserter {
   void traceClipped(double x0, double y0, double x1, double y1, const detail::SegmentMarker& marker,
                     CellWindow* win);
   // Beams first..last (consecutive, all traced, span <= π): fills the cells they all cross
-  // near the laser and marks which beams need tracing only outside that sector.
+  // near the laser and marks which beams need tracing only outside that sector. (Nested
+  // narrower sectors of longer beams were tried: the extra fills cost what they saved.)
   void planSector(int first, int last, double increment, bool ccw, double ox, double oy);
   std::int64_t fillSector(double ox, double oy, double lo_x, double lo_y, double hi_x, double hi_y,
                           double radius);
