@@ -1,0 +1,1 @@
+deltamap_add_parts(config transport persistence rt_loop app)

@@ -1,0 +1,1 @@
+deltamap_test(daemon_config_test SOURCES config_test.cpp DEPS deltamap_daemon_config LABELS daemon)

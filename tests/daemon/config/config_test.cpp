@@ -1,0 +1,72 @@
+#include <gtest/gtest.h>
+
+#include "daemon/config/delta_mapper_config.h"
+
+namespace deltamap::daemon {
+namespace {
+
+TEST(DeltaMapperConfigTest, EmptySectionKeepsDefaults) {
+  core::DeltaMapperOptions o;
+  ASSERT_TRUE(readDeltaMapperOptions(YAML::Node(), "x.yaml", &o).isOk());
+  EXPECT_EQ(o.tile_size_cells, core::DeltaMapperOptions().tile_size_cells);
+}
+
+TEST(DeltaMapperConfigTest, ReadsNestedValues) {
+  core::DeltaMapperOptions o;
+  const YAML::Node n = YAML::Load(
+      "time_map: {forgetting_time_s: 120}\n"
+      "tracker: {T_robot_laser: [0.16, 0, 0], beam_stride: 3}\n"
+      "change_detector: {q_on: 0.05, q_off: 0.02}\n"
+      "grid: {hit_delta: 90}\n"
+      "local_delta_mapping: {min_overlap_cells: 500}\n"
+      "delta_mapping_enabled: false\n");
+  const auto s = readDeltaMapperOptions(n, "x.yaml", &o);
+  ASSERT_TRUE(s.isOk()) << s.toString();
+  EXPECT_DOUBLE_EQ(o.time_map.forgetting_time_s, 120.0);
+  EXPECT_DOUBLE_EQ(o.tracker.T_robot_laser.x_m, 0.16);
+  EXPECT_EQ(o.tracker.beam_stride, 3);
+  EXPECT_DOUBLE_EQ(o.change.q_on, 0.05);
+  EXPECT_EQ(o.grid.hit_delta, 90);
+  EXPECT_EQ(o.local.aligner.min_overlap_cells, 500);
+  EXPECT_FALSE(o.delta_mapping_enabled);
+}
+
+TEST(DeltaMapperConfigTest, PrintedConfigReadsBackIdentically) {
+  core::DeltaMapperOptions o;
+  o.time_map.forgetting_time_s = 77.5;
+  o.tracker.T_robot_laser = {0.1, -0.02, 0.01};
+  o.accept_peer_maps = false;
+  const std::string text = printDeltaMapperOptions(o);
+  core::DeltaMapperOptions back;
+  const auto s = readDeltaMapperOptions(YAML::Load(text), "printed", &back);
+  ASSERT_TRUE(s.isOk()) << s.toString() << "\n" << text;
+  EXPECT_EQ(printDeltaMapperOptions(back), text);
+  EXPECT_DOUBLE_EQ(back.time_map.forgetting_time_s, 77.5);
+  EXPECT_FALSE(back.accept_peer_maps);
+}
+
+TEST(DeltaMapperConfigTest, ErrorsNameFileAndKey) {
+  struct Case {
+    const char* yaml;
+    const char* expect;
+  } cases[] = {
+      {"time_map: {forgeting_time_s: 1}", "time_map.forgeting_time_s: unknown key"},
+      {"tracker: {beam_stride: two}", "tracker.beam_stride: expected an integer"},
+      {"time_map: {forgetting_time_s: .nan}", "time_map.forgetting_time_s: must be a finite"},
+      {"time_map: {initial_value: 3}", "time_map.initial_value: 3 is outside"},
+      {"tracker: {T_robot_laser: [1, 2]}", "tracker.T_robot_laser: expected a pose"},
+      {"tracker: 5", "tracker: expected a mapping"},
+      {"change_detector: {q_on: 0.01, q_off: 0.02}", "q_off < q_on"},
+      {"bogus: 1", "bogus: unknown key"},
+  };
+  for (const Case& c : cases) {
+    core::DeltaMapperOptions o;
+    const auto s = readDeltaMapperOptions(YAML::Load(c.yaml), "robot.yaml", &o);
+    ASSERT_FALSE(s.isOk()) << c.yaml;
+    EXPECT_NE(s.message().find("robot.yaml: "), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find(c.expect), std::string::npos) << s.message();
+  }
+}
+
+}  // namespace
+}  // namespace deltamap::daemon
