@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -88,11 +89,18 @@ void insertBench(benchmark::State& state, const Pose2& pose, bool worst_case) {
   for (int i = 0; i < scan.beam_count; ++i)
     mean_range += scan.flags[i] ? kMaxRange : scan.ranges_m[i];
   mean_range /= scan.beam_count;
+  // The machine running this is shared: also report the fastest single scan (best_us), a
+  // lower bound on what one uncontended core does.
+  double best_us = 1e30;
   for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
     inserter.insert(pose, scan, &grid, &tm);
     tm.step(0.075);
     benchmark::ClobberMemory();
+    const auto t1 = std::chrono::steady_clock::now();
+    best_us = std::min(best_us, std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
+  state.counters["best_us"] = best_us;
   std::int64_t touched = 0;
   const CellWindow& w = inserter.dirtyWindow();
   for (int y = w.y0; y < w.y1; ++y) {
