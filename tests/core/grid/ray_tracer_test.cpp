@@ -384,5 +384,64 @@ TEST(RayTracerTest, CastRayMatchesDenseMarchingOnRandomMaps) {
   EXPECT_GT(hits, 500);
 }
 
+// castRay against traverseRay's walk on the same segment: the first occupied cell of the walk
+// decides hit, and the range is where the segment enters that cell's box (Liang–Barsky).
+TEST(RayTracerTest, CastRayAgreesWithTheWalk) {
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const GridGeometry g = makeGeometry(0.3, -0.7, -0.9, 0.05, 90, 70);
+  TriStateGrid t = makeTriState(g, CellState::kFree);
+  for (auto& c : t.cells) {
+    const double v = u(rng);
+    c = v < 0.02 ? 1 : (v < 0.03 ? 2 : 0);
+  }
+  int hits = 0;
+  for (int iter = 0; iter < 5000; ++iter) {
+    double x, y;
+    g.gridToWorld(u(rng) * 100 - 5, u(rng) * 80 - 5, &x, &y);
+    const double a = u(rng) * 2 * M_PI, max_r = 4.0 * u(rng);
+    const RayCastResult r = castRay(t, x, y, a, max_r);
+    const double ex = x + max_r * std::cos(a), ey = y + max_r * std::sin(a);
+    bool ref_hit = false, ref_known = true;
+    Cell hit_cell{0, 0};
+    traverseRay(g, x, y, ex, ey, [&](int cx, int cy) {
+      const std::uint8_t v = t.cells[g.linear({cx, cy})];
+      if (v == 1) {
+        ref_hit = true;
+        hit_cell = {cx, cy};
+        return false;
+      }
+      if (v == 2) ref_known = false;
+      return true;
+    });
+    ASSERT_EQ(r.hit, ref_hit) << iter;
+    double gx0, gy0, gx1, gy1;
+    g.worldToGrid(x, y, &gx0, &gy0);
+    g.worldToGrid(ex, ey, &gx1, &gy1);
+    const bool start_in = g.contains(g.worldToCell(x, y));
+    const bool end_in = g.contains(g.worldToCell(ex, ey));
+    if (ref_hit) {
+      ++hits;
+      // Entry parameter of the segment into the closed box of the hit cell.
+      double t0 = 0.0;
+      const double dx = gx1 - gx0, dy = gy1 - gy0;
+      const double p[4] = {-dx, dx, -dy, dy};
+      const double q[4] = {gx0 - hit_cell.first, hit_cell.first + 1.0 - gx0,
+                           gy0 - hit_cell.second, hit_cell.second + 1.0 - gy0};
+      for (int k = 0; k < 4; ++k) {
+        if (p[k] < 0.0) t0 = std::max(t0, q[k] / p[k]);
+      }
+      ASSERT_NEAR(r.range_m, t0 * max_r, 1e-9) << iter;
+      ASSERT_EQ(r.left_grid, !start_in) << iter;
+      ASSERT_EQ(r.all_known, ref_known && start_in) << iter;
+    } else {
+      ASSERT_EQ(r.range_m, max_r) << iter;
+      ASSERT_EQ(r.left_grid, !start_in || !end_in) << iter;
+      ASSERT_EQ(r.all_known, ref_known && start_in && end_in) << iter;
+    }
+  }
+  EXPECT_GT(hits, 1000);
+}
+
 }  // namespace
 }  // namespace deltamap::core
