@@ -150,6 +150,29 @@ void BM_LocalDeltaMapping100Scans(benchmark::State& state) {
 }
 BENCHMARK(BM_LocalDeltaMapping100Scans)->Unit(benchmark::kMillisecond);
 
+// One pairwise point-to-line ICP between consecutive stored scans (odometry guess).
+void BM_PointToLineIcp(benchmark::State& state) {
+  const Episode& e = episode();
+  IcpOptions o;
+  PointToLineIcp icp(o);
+  std::vector<OrientedPoints> points(e.scans.size());
+  for (std::size_t i = 0; i < e.scans.size(); ++i) {
+    points[i].fromScan(e.scans[i], Pose2{}, o.point_stride, o.normal_neighbour_distance_m);
+  }
+  std::size_t i = 0;
+  int iterations = 0, runs = 0;
+  for (auto _ : state) {
+    icp.setReference(points[i]);
+    const IcpResult r = icp.match(points[i + 1], e.odometry[i].between(e.odometry[i + 1]));
+    benchmark::DoNotOptimize(r.T_reference_query.x_m);
+    iterations += r.iterations;
+    ++runs;
+    if (++i + 1 == points.size()) i = 0;
+  }
+  state.counters["iterations"] = static_cast<double>(iterations) / std::max(1, runs);
+}
+BENCHMARK(BM_PointToLineIcp)->Unit(benchmark::kMicrosecond);
+
 void BM_ScanGraphAlign100Scans(benchmark::State& state) {
   const Episode& e = episode();
   ScanGraphAligner aligner{ScanGraphAlignerOptions()};

@@ -1,5 +1,8 @@
 #include "core/alignment/delta_map_renderer.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/common/check.h"
 
 namespace deltamap::core {
@@ -14,6 +17,9 @@ TimeMapOptions observedMaskOptions() {
 }  // namespace
 
 Status DeltaMapRendererOptions::validate() const {
+  if (!std::isfinite(max_range_m) || max_range_m <= 0.0) {
+    return invalidArgument("delta_map.max_range_m must be a positive finite number of metres");
+  }
   Status s = insertion.validate();
   if (!s) return s;
   return occupancy.validate();
@@ -43,7 +49,25 @@ void DeltaMapRenderer::clearWindow() {
 
 void DeltaMapRenderer::insert(const Pose2& T_map_robot, const Pose2& T_robot_laser,
                               const Scan& scan) {
-  inserter_.insert(T_map_robot.compose(T_robot_laser), scan, &delta_map_, &observed_);
+  const Pose2 T_map_laser = T_map_robot.compose(T_robot_laser);
+  const int beams = std::min(std::max(scan.beam_count, 0), kMaxBeams);
+  bool far = false;
+  for (int i = 0; i < beams && !far; ++i) {
+    far = scan.hasReturn(i) && scan.ranges_m[static_cast<std::size_t>(i)] > options_.max_range_m;
+  }
+  if (!far) {
+    inserter_.insert(T_map_laser, scan, &delta_map_, &observed_);
+    return;
+  }
+  clipped_ = scan;
+  for (int i = 0; i < beams; ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    if (scan.hasReturn(i) && scan.ranges_m[k] > options_.max_range_m) {
+      clipped_.flags[k] = kBeamOverflow;
+      clipped_.ranges_m[k] = static_cast<float>(scan.range_max_m);
+    }
+  }
+  inserter_.insert(T_map_laser, clipped_, &delta_map_, &observed_);
 }
 
 void DeltaMapRenderer::render(const ScanGraphAligner& aligner) {

@@ -12,7 +12,12 @@
 namespace deltamap::core {
 
 struct DeltaMapRendererOptions {
-  ScanInsertionOptions insertion;  // how rays are traced (core's ScanInserter)
+  // Returns farther than this are not rendered as hits; like beams without a return they are
+  // traced as free up to insertion.max_free_range_m. A Δ-map is local, and far endpoints
+  // carry the most angular error.
+  double max_range_m = 12.0;
+  // How rays are traced (core's ScanInserter).
+  ScanInsertionOptions insertion = deltaMapInsertionOptions();
   // Log-odds model of the Δ-map. Its scans are few, so one miss already says "free" and a hit
   // outweighs a miss; the defaults of the map's model would leave singly-seen cells unknown.
   OccupancyGridOptions occupancy = deltaMapOccupancyOptions();
@@ -23,6 +28,12 @@ struct DeltaMapRendererOptions {
     OccupancyGridOptions o;
     o.free_threshold = -30;
     o.occupied_threshold = 40;
+    return o;
+  }
+  // The default ray tracing: no-return beams free up to 12 m.
+  static ScanInsertionOptions deltaMapInsertionOptions() {
+    ScanInsertionOptions o;
+    o.max_free_range_m = 12.0;
     return o;
   }
 };
@@ -62,6 +73,7 @@ class DeltaMapRenderer {
   OccupancyGrid delta_map_;
   TimeMap observed_;  // a time-map that never decays: 1 where a ray passed, 0 elsewhere
   ScanInserter inserter_;
+  Scan clipped_;  // scratch: a scan with far returns turned into no-return beams
   CellWindow window_;
 };
 

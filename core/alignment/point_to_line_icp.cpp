@@ -30,12 +30,16 @@ void OrientedPoints::fromScan(const Scan& scan, const Pose2& T_robot_laser, int 
     ++n;
   }
   const int step = std::max(1, stride);
-  const double max_d2 = neighbour_distance_m * neighbour_distance_m;
+  const double increment = std::abs(scan.angle_increment_rad);
   count = 0;
   for (int k = 0; k < n; k += step) {
     const std::size_t ks = static_cast<std::size_t>(k);
     double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, syy = 0.0;
     int m = 0;
+    // Far endpoints are sparse: the neighbourhood grows to four beam spacings at their range.
+    const double reach = std::max(
+        neighbour_distance_m, 4.0 * increment * scan.ranges_m[static_cast<std::size_t>(beam[ks])]);
+    const double max_d2 = reach * reach;
     for (int j = std::max(0, k - kNormalWindow); j <= std::min(n - 1, k + kNormalWindow); ++j) {
       const std::size_t js = static_cast<std::size_t>(j);
       if (std::abs(beam[js] - beam[ks]) > 2 * kNormalWindow) continue;
@@ -86,8 +90,9 @@ Status IcpOptions::validate() const {
         initial_correspondence_distance_m <= 5.0)) {
     return invalidArgument("icp correspondence distances must satisfy 0 < final <= initial <= 5 m");
   }
-  if (point_stride < 1 || point_stride > kMaxBeams) {
-    return invalidArgument("icp.point_stride must be in [1, 401]");
+  if (point_stride < 1 || point_stride > kMaxBeams || query_stride < 1 ||
+      query_stride > kMaxBeams) {
+    return invalidArgument("icp.point_stride and icp.query_stride must be in [1, 401]");
   }
   if (!(normal_neighbour_distance_m > 0.0 && normal_neighbour_distance_m <= 5.0)) {
     return invalidArgument("icp.normal_neighbour_distance_m must be in (0, 5] m");
@@ -98,6 +103,7 @@ Status IcpOptions::validate() const {
         "icp gate: min_overlap in [0, 1], max_rms_m > 0, "
         "min_correspondences >= 3");
   }
+  if (!(robust_scale_m > 0.0)) return invalidArgument("icp.robust_scale_m must be > 0");
   if (!(residual_sigma_m > 0.0) || !(information_scale > 0.0 && information_scale <= 1.0)) {
     return invalidArgument("icp: residual_sigma_m > 0 and information_scale in (0, 1]");
   }
@@ -166,6 +172,7 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
   Eigen::Vector3d g;
   int matched = 0;
   double sum_e2 = 0.0;
+  const double inv_robust = 1.0 / options_.robust_scale_m;
   // Linearised point-to-line normal equations at the current estimate.
   const auto accumulate = [&](double max_d) {
     const double c = std::cos(th), s = std::sin(th);
@@ -173,7 +180,7 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
     g.setZero();
     matched = 0;
     sum_e2 = 0.0;
-    for (int k = 0; k < query.count; ++k) {
+    for (int k = 0; k < query.count; k += options_.query_stride) {
       const std::size_t ks = static_cast<std::size_t>(k);
       const double qx = query.x_m[ks], qy = query.y_m[ks];
       const double rx = c * qx - s * qy, ry = s * qx + c * qy;  // rotated query point
@@ -184,8 +191,11 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
       const double nx = reference_->nx[js], ny = reference_->ny[js];
       const double e = nx * (px - reference_->x_m[js]) + ny * (py - reference_->y_m[js]);
       const Eigen::Vector3d J(nx, ny, nx * -ry + ny * rx);
-      H.noalias() += J * J.transpose();
-      g.noalias() += J * e;
+      // Cauchy weight: corners, occlusion edges and moved objects pull little.
+      const double u = e * inv_robust;
+      const double w = 1.0 / (1.0 + u * u);
+      H.noalias() += w * J * J.transpose();
+      g.noalias() += w * J * e;
       sum_e2 += e * e;
       ++matched;
     }
@@ -212,7 +222,8 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
   accumulate(final_d);
   result.T_reference_query = {tx, ty, th};
   result.correspondences = matched;
-  result.overlap = query.count > 0 ? static_cast<double>(matched) / query.count : 0.0;
+  const int queries = (query.count + options_.query_stride - 1) / options_.query_stride;
+  result.overlap = queries > 0 ? static_cast<double>(matched) / queries : 0.0;
   result.rms_m = matched > 0 ? std::sqrt(sum_e2 / matched) : 0.0;
   const double sigma = std::max(options_.residual_sigma_m, result.rms_m);
   result.information = options_.information_scale * H / (sigma * sigma);

@@ -24,7 +24,8 @@ struct OrientedPoints {
 
   // Fills from the beams with a return (every `stride`-th one), moved to the robot frame by
   // T_robot_laser. A point gets a normal when at least 4 of the 11 endpoints around it (in
-  // beam order) lie within neighbour_distance_m of it and are spread along a line (PCA).
+  // beam order) lie within max(neighbour_distance_m, 4 beam spacings at its range) of it and are
+  // spread along a line (PCA).
   void fromScan(const Scan& scan, const Pose2& T_robot_laser, int stride,
                 double neighbour_distance_m);
 };
@@ -33,15 +34,18 @@ struct IcpOptions {
   int max_iterations = 20;
   // Correspondence gate, shrinking by 0.7 per iteration from the first to the last value
   // (metres); iterations stop when the step is below 0.1 mm / 0.1 mrad at the final gate.
-  double initial_correspondence_distance_m = 0.40;
+  double initial_correspondence_distance_m = 0.30;
   double final_correspondence_distance_m = 0.10;
-  int point_stride = 2;  // query points: every n-th beam with a return
+  int point_stride = 2;  // stored points (reference and query): every n-th beam with a return
+  int query_stride = 1;  // of those, every n-th is a query point
   double normal_neighbour_distance_m = 0.25;
   // Match-quality gate: fraction of query points with a correspondence at the end, and the
   // RMS point-to-line residual of those.
   double min_overlap = 0.5;
   double max_rms_m = 0.04;
   int min_correspondences = 30;
+  // Scale of the Cauchy weight 1 / (1 + (e / scale)²) on the point-to-line residuals e.
+  double robust_scale_m = 0.05;
   // Floor of the residual σ used to turn the point-to-line Hessian into an information matrix.
   double residual_sigma_m = 0.03;
   // The Hessian treats residuals as independent; neighbouring beams are not, so the

@@ -32,6 +32,9 @@ Status ScanGraphAlignerOptions::validate() const {
     return invalidArgument(
         "scan_graph.sequential_neighbours and max_extra_pairs_per_node must be in [0, 50]");
   }
+  if (extra_pair_spacing < 1 || extra_pair_spacing > 1000) {
+    return invalidArgument("scan_graph.extra_pair_spacing must be in [1, 1000]");
+  }
   if (!(max_pair_distance_m >= 0.0) || !(max_pair_angle_rad >= 0.0)) {
     return invalidArgument("scan_graph pair distance / angle limits must be >= 0");
   }
@@ -163,7 +166,8 @@ Status ScanGraphAligner::align() {
       int added = 0;
       bool reference_set = false;
       for (int b = a + options_.sequential_neighbours + 1;
-           b < size_ && added < options_.max_extra_pairs_per_node; ++b) {
+           b < size_ && added < options_.max_extra_pairs_per_node;
+           b += options_.extra_pair_spacing) {
         const Pose2 pb = alignedPose(b);
         if (std::hypot(pb.x_m - pa.x_m, pb.y_m - pa.y_m) > options_.max_pair_distance_m ||
             std::abs(normalizeAngle(pb.theta_rad - pa.theta_rad)) > options_.max_pair_angle_rad) {

@@ -57,10 +57,11 @@ struct ScanGraphAlignerOptions {
   // Scan-match pairs: every node with the next `sequential_neighbours` nodes, plus (after a
   // first optimisation) non-sequential pairs whose estimated poses are within
   // max_pair_distance_m and max_pair_angle_rad, at most max_extra_pairs_per_node each.
-  int sequential_neighbours = 3;
+  int sequential_neighbours = 2;
   double max_pair_distance_m = 3.0;
   double max_pair_angle_rad = 1.0;
-  int max_extra_pairs_per_node = 3;
+  int max_extra_pairs_per_node = 2;
+  int extra_pair_spacing = 3;  // candidates b = a + sequential_neighbours + 1 + k · spacing
   // Odometry edge noise (σ per step): translation σ = max(min, fraction · distance), rotation
   // σ = max(min, per_m · distance + fraction · |turn|).
   double odometry_translation_fraction = 0.05;

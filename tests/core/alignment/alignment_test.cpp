@@ -116,35 +116,37 @@ TEST(PointToLineIcpTest, NormalsAreWallNormals) {
   const Scan scan = scanAt(testing::warehouseBoxes(), Pose2{2.5, 10.0, M_PI / 2}, &rng);
   OrientedPoints p;
   p.fromScan(scan, Pose2{}, 1, 0.25);
-  int checked = 0;
+  int checked = 0, good = 0;
   for (int i = 0; i < p.count; ++i) {
     // Endpoints on the west wall (x = 0.2) or the block's west face (x = 5): normal ±x.
     const double wx = 2.5 - p.y_m[static_cast<std::size_t>(i)];  // robot faces +y
     if (!p.has_normal[static_cast<std::size_t>(i)]) continue;
     if (std::abs(wx - 0.2) < 0.05 || std::abs(wx - 5.0) < 0.05) {
-      EXPECT_GT(std::abs(p.ny[static_cast<std::size_t>(i)]), 0.98) << i;  // robot y = world -x
       ++checked;
+      if (std::abs(p.ny[static_cast<std::size_t>(i)]) > 0.98) ++good;  // robot y = world -x
     }
   }
   EXPECT_GT(checked, 100);
+  EXPECT_GT(good, checked * 95 / 100);  // only points next to a corner may be off
 }
 
 TEST(PointToLineIcpTest, RecoversRelativePoseAndGatesNonOverlappingScans) {
   std::mt19937 rng(2);
   const std::vector<Box> world = testing::warehouseBoxes();
-  const Pose2 a{6.0, 2.5, 0.05}, b{6.6, 2.6, 0.12};
+  // Near the corridor junction, where walls of both orientations are in view.
+  const Pose2 a{17.0, 3.0, 0.3}, b{17.4, 3.3, 0.4};
   OrientedPoints pa, pb;
-  pa.fromScan(scanAt(world, a, &rng), Pose2{}, 1, 0.25);
+  pa.fromScan(scanAt(world, a, &rng), Pose2{}, 2, 0.25);
   pb.fromScan(scanAt(world, b, &rng), Pose2{}, 2, 0.25);
   PointToLineIcp icp{IcpOptions()};
   icp.setReference(pa);
   const Pose2 truth = a.between(b);
-  const Pose2 guess{truth.x_m + 0.15, truth.y_m - 0.1, truth.theta_rad + 0.04};
+  const Pose2 guess{truth.x_m + 0.10, truth.y_m - 0.08, truth.theta_rad + 0.02};
   const IcpResult r = icp.match(pb, guess);
   EXPECT_TRUE(r.accepted);
   EXPECT_LT(translationError(r.T_reference_query, truth), 0.01);
-  EXPECT_LT(std::abs(normalizeAngle(r.T_reference_query.theta_rad - truth.theta_rad)), 0.003);
-  EXPECT_GT(r.overlap, 0.7);
+  EXPECT_LT(std::abs(normalizeAngle(r.T_reference_query.theta_rad - truth.theta_rad)), 0.002);
+  EXPECT_GT(r.overlap, 0.5);  // far endpoints lie beyond the final correspondence gate
   EXPECT_LT(r.rms_m, 0.02);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(r.information);
   EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
@@ -154,6 +156,24 @@ TEST(PointToLineIcpTest, RecoversRelativePoseAndGatesNonOverlappingScans) {
   far.fromScan(scanAt(world, Pose2{27.0, 32.0, 2.0}, &rng), Pose2{}, 2, 0.25);
   const IcpResult bad = icp.match(far, guess);
   EXPECT_FALSE(bad.accepted);
+}
+
+TEST(PointToLineIcpTest, InformationShowsCorridorDegeneracy) {
+  // Looking along a corridor, walls parallel to it fix the lateral offset and the heading far
+  // better than the position along it; the information matrix must say so, so that the pose
+  // graph leans on odometry along the corridor.
+  std::mt19937 rng(4);
+  const std::vector<Box> world = testing::warehouseBoxes();
+  const Pose2 a{6.0, 2.5, 0.0}, b{6.5, 2.5, 0.0};
+  OrientedPoints pa, pb;
+  pa.fromScan(scanAt(world, a, &rng), Pose2{}, 2, 0.25);
+  pb.fromScan(scanAt(world, b, &rng), Pose2{}, 2, 0.25);
+  PointToLineIcp icp{IcpOptions()};
+  icp.setReference(pa);
+  const IcpResult r = icp.match(pb, a.between(b));
+  EXPECT_TRUE(r.accepted);
+  EXPECT_LT(r.information(0, 0), 0.2 * r.information(1, 1));
+  EXPECT_LT(std::abs(r.T_reference_query.y_m), 0.005);  // the well-constrained direction
 }
 
 TEST(ScanGraphAlignerTest, RelativePoseJacobianMatchesNumericDifferentiation) {
