@@ -100,11 +100,16 @@ std::vector<CircularPeak> circularLocalMaxima(const std::vector<double>& values,
   std::vector<CircularPeak> peaks;
   const int n = static_cast<int>(values.size());
   if (n < 3) return peaks;
+  // Differences below this are rounding noise (a flat sequence summed in another order).
+  double largest = 0.0;
+  for (double v : values) largest = std::max(largest, std::abs(v));
+  const double eps = 1e-9 * largest;
   for (int k = 0; k < n; ++k) {
     const double left = values[(k + n - 1) % n];
     const double mid = values[k];
     const double right = values[(k + 1) % n];
-    if (!(mid > left && mid >= right)) continue;
+    if (!(mid > left + eps && mid >= right - eps)) continue;
+    if (right > mid) continue;
     // Vertex of the parabola through (-1, left), (0, mid), (1, right).
     const double denom = left - 2.0 * mid + right;
     double offset = denom < 0.0 ? 0.5 * (left - right) / denom : 0.0;

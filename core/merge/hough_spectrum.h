@@ -51,7 +51,8 @@ struct CircularPeak {
 };
 
 // Strict-left / non-strict-right local maxima of a circular sequence, highest first, at most
-// max_count of them (all when max_count <= 0). A constant sequence has no maximum.
+// max_count of them (all when max_count <= 0). Rises below 1e-9 of the largest magnitude are
+// rounding noise, so a constant sequence has no maximum.
 std::vector<CircularPeak> circularLocalMaxima(const std::vector<double>& values, int max_count);
 
 }  // namespace deltamap::core

@@ -34,6 +34,7 @@ struct Candidate {
   double field_score = 0.0;
   std::int64_t agree = 0, disagree = 0;
   double occupied_agreement = 0.0;
+  std::int64_t wall_hits = 0;
   double score = 0.0;
 };
 
@@ -156,7 +157,7 @@ double fieldScore(const Scene& sc, const std::vector<cv::Point2f>& points, const
 // random placement would score); returns (p1 − p0) / (1 − p0), 0 without overlap. Also counts
 // the acceptance index's agree / disagree cells over the same overlap.
 double occupiedAgreement(const Scene& sc, const CellTransform& t, std::int64_t* agree,
-                         std::int64_t* disagree) {
+                         std::int64_t* disagree, std::int64_t* wall_hits) {
   constexpr float kWallToleranceCells = 1.0f;
   const double c = std::cos(t.psi), s = std::sin(t.psi);
   const TriStateGrid& a = *sc.a;
@@ -193,6 +194,7 @@ double occupiedAgreement(const Scene& sc, const CellTransform& t, std::int64_t* 
   }
   *agree = same;
   *disagree = different;
+  *wall_hits = counts[1][1];
   const std::int64_t occupied = counts[1][0] + counts[1][1];
   const std::int64_t all = occupied + counts[0][0] + counts[0][1];
   if (occupied == 0 || all == 0) return 0.0;
@@ -345,6 +347,7 @@ Status MapAlignerOptions::validate() const {
   if (max_correlation_cells < 1024) {
     return invalidArgument("MapAligner: max_correlation_cells must be >= 1024");
   }
+  if (min_wall_cells < 0) return invalidArgument("MapAligner: min_wall_cells must be >= 0");
   if (min_overlap_cells < 0) return invalidArgument("MapAligner: min_overlap_cells must be >= 0");
   if (!(max_ambiguity_ratio > 0.0) || std::isnan(max_ambiguity_ratio)) {
     return invalidArgument("MapAligner: max_ambiguity_ratio must be > 0");
@@ -702,7 +705,8 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   // chance. Net agreement alone favours candidates that overlap more free space, which any
   // two warehouses share; the scale keeps the walls in charge.
   auto scoreCandidate = [&](Candidate* cand) {
-    cand->occupied_agreement = occupiedAgreement(sc, cand->t, &cand->agree, &cand->disagree);
+    cand->occupied_agreement =
+        occupiedAgreement(sc, cand->t, &cand->agree, &cand->disagree, &cand->wall_hits);
     const double net = static_cast<double>(cand->agree) -
                        opt.disagreement_weight * static_cast<double>(cand->disagree);
     cand->score = net * std::max(0.0, cand->occupied_agreement);
@@ -753,7 +757,12 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
                        : static_cast<double>(cand.agree) / static_cast<double>(h.overlap_cells);
     h.score = cand.score;
     h.occupied_agreement = cand.occupied_agreement;
+    h.wall_cells = cand.wall_hits;
     result.hypotheses.push_back(h);
+  }
+  if (rotations.empty()) {
+    result.reason = "refused: the Hough spectra give no rotation hypothesis (flat spectrum)";
+    return result;
   }
   if (unique.empty()) {
     result.reason = "refused: no translation candidate (no occupied overlap in the search region)";
@@ -782,6 +791,11 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   } else if (best.acceptance < opt.min_acceptance) {
     std::snprintf(buffer, sizeof(buffer), "refused: acceptance %.4f < minimum %.4f",
                   best.acceptance, opt.min_acceptance);
+  } else if (best.wall_cells < opt.min_wall_cells) {
+    std::snprintf(buffer, sizeof(buffer),
+                  "refused: only %lld wall cells support the alignment < minimum %lld",
+                  static_cast<long long>(best.wall_cells),
+                  static_cast<long long>(opt.min_wall_cells));
   } else if (best.occupied_agreement < opt.min_occupied_agreement) {
     std::snprintf(buffer, sizeof(buffer),
                   "refused: occupied-cell agreement %.3f < minimum %.3f (acceptance %.4f)",

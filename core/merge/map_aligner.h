@@ -29,6 +29,9 @@ struct MapAlignerOptions {
   // known cell of the overlap. Free space agrees between any two warehouses,
   // so the acceptance index alone accepts unrelated maps; walls do not.
   double min_occupied_agreement = 0.5;
+  // Gate: structure cells of the second map that land within 1 cell of a wall of the first.
+  // Free space alone cannot fix a pose; a Δ-map without walls is refused.
+  std::int64_t min_wall_cells = 40;
   // Gate: refuse when a distinct candidate (≥ 2° or ≥ 3 cells away) scores at least this
   // fraction of the best one (a repetitive scene gives no unique answer). > 1 disables.
   double max_ambiguity_ratio = 0.97;
@@ -46,6 +49,7 @@ struct Hypothesis {
   std::int64_t overlap_cells = 0;     // agree + disagree
   double score = 0.0;                 // (agree − weight · disagree) · occupied agreement
   double occupied_agreement = 0.0;    // see MapAlignerOptions::min_occupied_agreement
+  std::int64_t wall_cells = 0;        // see MapAlignerOptions::min_wall_cells
 };
 
 // The aligner's explicit answer: accepted or refused, and why.

@@ -125,6 +125,8 @@ void runAlign(const AlignArgs& args) {
               << ", \"accepted\": " << (r.accepted ? "true" : "false")
               << ", \"overlap_cells\": " << r.overlap_cells
               << ", \"occupied_agreement\": " << fixed(r.occupied_agreement, 4)
+              << ", \"wall_cells\": "
+              << (r.hypotheses.empty() ? 0 : r.hypotheses.front().wall_cells)
               << ", \"reason\": " << jsonString(r.reason) << ", \"hypotheses\": [";
     for (std::size_t i = 0; i < r.hypotheses.size(); ++i) {
       const core::Hypothesis& h = r.hypotheses[i];

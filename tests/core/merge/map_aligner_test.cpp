@@ -139,6 +139,24 @@ TEST(MapAlignerTest, RefusesMapWithoutOccupiedCells) {
   }
 }
 
+TEST(MapAlignerTest, RefusesWithAReasonWhenTheSpectrumIsFlat) {
+  // A single occupied cell has the same Hough spectrum at every angle: no rotation hypothesis.
+  const TriStateGrid map = makeWarehouse(120, 120, kRes, 3);
+  TriStateGrid dot = makeGrid({}, kRes, 40, 40, kFree);
+  testing::setCell(&dot, 20, 20, testing::kOcc);
+  const Result<AlignmentResult> r = MapAligner(MapAlignerOptions{}).align(map, dot);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  EXPECT_FALSE(r->accepted);
+  EXPECT_NE(r->reason.find("rotation hypothesis"), std::string::npos) << r->reason;
+  // A short wall fixes no pose either: refused for lack of wall support.
+  TriStateGrid stub = makeGrid({}, kRes, 40, 40, kFree);
+  for (int x = 10; x < 22; ++x) testing::setCell(&stub, x, 20, testing::kOcc);
+  for (int y = 20; y < 26; ++y) testing::setCell(&stub, 10, y, testing::kOcc);
+  const Result<AlignmentResult> r2 = MapAligner(MapAlignerOptions{}).align(map, stub);
+  ASSERT_TRUE(r2.isOk()) << r2.status().toString();
+  EXPECT_FALSE(r2->accepted) << r2->reason;
+}
+
 TEST(MapAlignerTest, ResolutionMismatchIsAnError) {
   const TriStateGrid a = makeWarehouse(120, 120, 0.05, 3);
   const TriStateGrid b = makeWarehouse(120, 120, 0.10, 3);
