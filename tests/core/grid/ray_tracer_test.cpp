@@ -326,6 +326,12 @@ TEST(RayTracerTest, CastRayFindsRangeToWallBoundary) {
   const RayCastResult bad = castRay(t, std::nan(""), 3.0, 0.0, 8.0);
   EXPECT_FALSE(bad.hit);
   EXPECT_TRUE(bad.left_grid);
+  const RayCastResult far = castRay(t, 1e30, -1e30, 0.5, 1e31);
+  EXPECT_TRUE(far.left_grid);
+  EXPECT_FALSE(far.all_known);
+  const RayCastResult negative = castRay(t, 1.525, 3.0, 0.0, -1.0);
+  EXPECT_FALSE(negative.hit);
+  EXPECT_TRUE(negative.left_grid);
 }
 
 TEST(RayTracerTest, CastRayMatchesDenseMarchingOnRandomMaps) {
@@ -426,8 +432,8 @@ TEST(RayTracerTest, CastRayAgreesWithTheWalk) {
       double t0 = 0.0;
       const double dx = gx1 - gx0, dy = gy1 - gy0;
       const double p[4] = {-dx, dx, -dy, dy};
-      const double q[4] = {gx0 - hit_cell.first, hit_cell.first + 1.0 - gx0,
-                           gy0 - hit_cell.second, hit_cell.second + 1.0 - gy0};
+      const double q[4] = {gx0 - hit_cell.first, hit_cell.first + 1.0 - gx0, gy0 - hit_cell.second,
+                           hit_cell.second + 1.0 - gy0};
       for (int k = 0; k < 4; ++k) {
         if (p[k] < 0.0) t0 = std::max(t0, q[k] / p[k]);
       }
