@@ -94,6 +94,23 @@ Status ScanGraphAligner::addScan(const Pose2& T_map_robot, const Pose2& T_odom_r
   return Status::ok();
 }
 
+Status ScanGraphAligner::load(const ScanStore& store) {
+  clear();
+  if (store.size() > options_.capacity) {
+    return outOfRange("scan_graph: store holds " + std::to_string(store.size()) +
+                      " scans, capacity is " + std::to_string(options_.capacity));
+  }
+  for (int i = 0; i < store.size(); ++i) {
+    const StoredScan& e = store.at(i);
+    Status s = addScan(e.T_map_robot, e.T_odom_robot, e.scan);
+    if (!s) {
+      clear();
+      return s;
+    }
+  }
+  return Status::ok();
+}
+
 Pose2 ScanGraphAligner::alignedPose(int i) const {
   const Node& n = nodes_[static_cast<std::size_t>(i)];
   return {n.pose[0], n.pose[1], normalizeAngle(n.pose[2])};

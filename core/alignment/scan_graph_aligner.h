@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include "core/alignment/point_to_line_icp.h"
+#include "core/scan/scan_store.h"
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
@@ -95,6 +96,9 @@ class ScanGraphAligner {
   // Adds a node: the localisation estimate and wheel odometry at the scan's time, and the scan.
   // kOutOfRange when the capacity is reached, kInvalidArgument for a non-finite pose.
   Status addScan(const Pose2& T_map_robot, const Pose2& T_odom_robot, const Scan& scan);
+  // Replaces the nodes by the entries of a scan store (oldest first). kOutOfRange when the
+  // store holds more scans than the capacity (nothing is kept then).
+  Status load(const ScanStore& store);
   // Builds the graph and optimises it. kFailedPrecondition with fewer than 2 nodes, kInternal
   // when Ceres reports no usable solution (the poses then stay at their initial values).
   Status align();

@@ -282,6 +282,30 @@ TEST(ScanGraphAlignerTest, AlignedPosesAtLeastThreeTimesBetterThanOdometryOver10
   EXPECT_EQ(runs, 3);
 }
 
+TEST(ScanGraphAlignerTest, LoadsAScanStore) {
+  const Episode e = makeEpisode(testing::warehouseBoxes(), 40, 9);
+  ScanStoreOptions so;
+  so.capacity = 50;
+  so.min_travel_m = 0.0;
+  so.min_rotation_rad = 0.0;
+  ScanStore store(so);
+  for (int i = 0; i < 40; ++i) store.offer(e.truth[i], e.odometry[i], e.scans[i]);
+  ASSERT_EQ(store.size(), 40);
+  ScanGraphAlignerOptions o;
+  o.capacity = 40;
+  ScanGraphAligner aligner(o);
+  ASSERT_TRUE(aligner.load(store).isOk());
+  EXPECT_EQ(aligner.size(), 40);
+  EXPECT_EQ(aligner.scan(7).ranges_m[100], e.scans[7].ranges_m[100]);
+  EXPECT_LT(translationError(aligner.localisationPose(39), e.truth[39]), 1e-12);
+  ASSERT_TRUE(aligner.align().isOk());
+  EXPECT_GT(aligner.stats().icp_accepted, 60);
+  // A store larger than the capacity is refused whole.
+  store.offer(e.truth[0], e.odometry[0], e.scans[0]);
+  EXPECT_EQ(aligner.load(store).code(), StatusCode::kOutOfRange);
+  EXPECT_EQ(aligner.size(), 0);
+}
+
 TEST(ScanGraphAlignerTest, SoftAnchorsKeepTheGraphInTheMapFrame) {
   const std::vector<Box> world = changedWarehouse();
   ScanGraphAlignerOptions o;

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <random>
 #include <vector>
@@ -347,6 +348,11 @@ TEST(PoseTrackerTest, TracksWarehouseLoopWithNoisyOdometryWithinFiveCentimetres)
   PoseTrackerOptions o;
   o.T_robot_laser = Pose2{0.15, 0.0, 0.0};  // the laser sits ahead of the wheel axle
   const TrackRun run = runLoop(w.field, w.boxes, o, 21);
+  std::printf(
+      "loop of %zu scans: max tracking error %.4f m, odometry alone %.4f m, "
+      "mean quality %.3f\n",
+      testing::loopTrajectory(0.05).size(), run.max_error_m, run.max_odometry_error_m,
+      run.mean_quality);
   EXPECT_LT(run.max_error_m, 0.05);
   EXPECT_GT(run.max_odometry_error_m, 0.3);  // odometry alone drifts far more
   EXPECT_GT(run.mean_quality, 0.9);
@@ -362,6 +368,8 @@ TEST(PoseTrackerTest, WrongMapRegionDegradesQuality) {
   const int steps = 250;  // the first side of the loop
   const TrackRun good = runLoop(w.field, w.boxes, PoseTrackerOptions(), 4, steps);
   const TrackRun bad = runLoop(w.field, changed, PoseTrackerOptions(), 4, steps);
+  std::printf("mean quality: right map %.3f, changed region %.3f\n", good.mean_quality,
+              bad.mean_quality);
   EXPECT_GT(good.mean_quality, 0.9);
   EXPECT_LT(bad.mean_quality, good.mean_quality - 0.1);
 }
