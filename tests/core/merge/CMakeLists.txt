@@ -25,3 +25,9 @@ deltamap_test(map_aligner_real_map_test
   DEPS deltamap_core_merge
   LABELS core merge
   TIMEOUT 300)
+if(TARGET deltamap_test_support)
+  deltamap_test(merge_allocation_test
+    SOURCES merge_allocation_test.cpp
+    DEPS deltamap_core_merge deltamap_test_support
+    LABELS core merge)
+endif()
