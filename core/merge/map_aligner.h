@@ -20,14 +20,15 @@ struct MapAlignerOptions {
   int refine_iterations = 60;         // bound on hill-climbing moves per candidate
   double refine_rotation_step_deg = 0.25;      // first rotation step of the refinement
   double refine_translation_step_cells = 0.5;  // first translation step of the refinement
-  double disagreement_weight = 4.0;            // ranking score = agree − weight · disagree
-  double min_acceptance = 0.95;                // gate: acceptance index of the overlap
-  std::int64_t min_overlap_cells = 200;        // gate: cells known in both maps
+  // Ranking score = (agree − weight · disagree) · max(0, occupied agreement).
+  double disagreement_weight = 4.0;
+  double min_acceptance = 0.95;          // gate: acceptance index of the overlap
+  std::int64_t min_overlap_cells = 200;  // gate: cells known in both maps
   // Gate: wall agreement above chance, (p1 − p0) / (1 − p0), with p1 the fraction of the
   // second map's structure cells (occupied with an occupied 8-neighbour; isolated cells are
   // speckle) within 1 cell of an occupied cell of the first map and p0 that fraction for any
-  // known cell of the overlap. Free space agrees between any two warehouses,
-  // so the acceptance index alone accepts unrelated maps; walls do not.
+  // known cell of the overlap. Free space agrees between any two warehouses, so the
+  // acceptance index alone accepts unrelated maps; walls do not.
   double min_occupied_agreement = 0.5;
   // Gate: structure cells of the second map that land within 1 cell of a wall of the first.
   // Free space alone cannot fix a pose; a Δ-map without walls is refused.
@@ -75,8 +76,8 @@ struct AlignmentPrior {
 // Finds the rigid transform that overlays a second grid (a Δ-map or another robot's map) on a
 // map: Hough-spectrum correlation gives rotation hypotheses (θ and θ+π), a 2-D FFT correlation
 // of the rotated occupied cells against a likelihood field of the map gives translations, a
-// hill-climbing refinement on the field polishes them, and the acceptance index of the overlap
-// ranks the candidates and gates the result.
+// hill-climbing refinement on the field polishes them; candidates are ranked by agreement and
+// the best is gated by the acceptance index, the wall agreement and an ambiguity check.
 class MapAligner {
  public:
   explicit MapAligner(const MapAlignerOptions& options);
