@@ -101,7 +101,7 @@ class SegmentMarker {
     for (int k = 0; k < n; ++k, b_fixed += step_fixed) {
       const std::uint32_t frac = static_cast<std::uint32_t>(b_fixed);
       int r;
-      if (static_cast<std::uint32_t>(frac + kBand) < 2 * kBand) [[unlikely]] {
+      if (__builtin_expect(static_cast<std::uint32_t>(frac + kBand) < 2 * kBand, 0)) {
         r = exactMinor(a0, b0, da, db, a_first + kSign * k, ceil_rule);
         r = std::min(std::max(r, lo), hi);
       } else {
