@@ -89,8 +89,16 @@ Lms200Driver::Lms200Driver(SerialPort* port, Clock* clock, const Lms200Options& 
 Lms200Driver::~Lms200Driver() { stop(); }
 
 std::int64_t Lms200Driver::streamTimeoutUs() const {
+  int baud = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    baud = stats_.baud;
+  }
+  return streamTimeoutForBaud(baud > 0 ? baud : options_.baud);
+}
+
+std::int64_t Lms200Driver::streamTimeoutForBaud(int baud) const {
   if (options_.stream_timeout_us > 0) return options_.stream_timeout_us;
-  const int baud = port_->baud() > 0 ? port_->baud() : options_.baud;
   const double bytes = 1 + lms200::kHeaderBytes + 4 + 2.0 * options_.beamCount() + 2;
   const double line_us = bytes * 10e6 / baud;
   const double period_us = options_.interlace() * 1e6 / options_.sweep_hz;
@@ -441,7 +449,7 @@ void Lms200Driver::readerLoop() {
         }
       }
     }
-    if (!reinit_needed_ && clock_->now() - last_scan_us_ > streamTimeoutUs()) {
+    if (!reinit_needed_ && clock_->now() - last_scan_us_ > streamTimeoutForBaud(port_->baud())) {
       std::lock_guard<std::mutex> lock(mutex_);
       stats_.stream_timeouts += 1;
       reinit_needed_ = true;

@@ -103,6 +103,8 @@ class Lms200Driver final : public LaserScanner {
   const Lms200Options& options() const { return options_; }
   // Silence after which the stream counts as dead (options or derived from baud).
   std::int64_t streamTimeoutUs() const;
+  // The same for a given line rate.
+  std::int64_t streamTimeoutForBaud(int baud) const;
 
  private:
   Lms200Driver(SerialPort* port, Clock* clock, const Lms200Options& options);

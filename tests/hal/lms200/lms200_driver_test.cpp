@@ -151,10 +151,9 @@ TEST(Lms200DriverTest, StreamTimeoutFollowsLineRate) {
   options.resolution_cdeg = 50;  // 361 values: 733 bytes with ACK
   auto driver = Lms200Driver::create(&port, &clock, options);
   ASSERT_TRUE(driver.isOk());
-  port.setBaud(9600);
-  const std::int64_t slow = (*driver)->streamTimeoutUs();
-  port.setBaud(500000);
-  const std::int64_t fast = (*driver)->streamTimeoutUs();
+  const std::int64_t slow = (*driver)->streamTimeoutForBaud(9600);
+  const std::int64_t fast = (*driver)->streamTimeoutForBaud(500000);
+  EXPECT_EQ((*driver)->streamTimeoutUs(), (*driver)->streamTimeoutForBaud(options.baud));
   EXPECT_GT(slow, 3 * 730 * 10 * 1000000LL / 9600);  // > three telegram times at 9600
   EXPECT_LT(fast, slow);
   EXPECT_GE(fast, 3 * 26666);  // never below three interlaced scan periods

@@ -422,5 +422,98 @@ TEST(Lms200HilTest, EmulatorNaksBadCrcAndIgnoresWrongBaud) {
   EXPECT_EQ(std::string(reinterpret_cast<const char*>(t.data), t.data_size), "LMS200;30106");
 }
 
+// Sends one host telegram and returns the reply telegram's bytes (after the ACK).
+std::vector<std::uint8_t> askEmulator(hal::TermiosSerialPort* port, const std::uint8_t* request,
+                                      std::size_t size) {
+  EXPECT_TRUE(port->flush().isOk());
+  EXPECT_TRUE(port->write(request, size).isOk());
+  std::vector<std::uint8_t> got;
+  std::uint8_t buffer[256];
+  for (;;) {
+    const long n = port->read(buffer, sizeof(buffer), 300000);
+    if (n <= 0) break;
+    got.insert(got.end(), buffer, buffer + n);
+    if (got.size() >= 5 && got[0] == lms::kAck &&
+        got.size() >= 1 + 4 + static_cast<std::size_t>(got[3] | (got[4] << 8)) + 2) {
+      break;
+    }
+  }
+  if (got.empty() || got[0] != lms::kAck) return {};
+  return std::vector<std::uint8_t>(got.begin() + 1, got.end());
+}
+
+TEST(Lms200HilTest, EmulatorConfigurationNeedsInstallModeAndAccepts32To34Bytes) {
+  hal::SteadyClock clock;
+  RecordingSource source;
+  sim::Lms200EmulatorOptions eo;
+  eo.send_power_on_telegram = false;
+  auto emulator = sim::Lms200Emulator::create(&clock, &source, eo);
+  ASSERT_TRUE(emulator.isOk());
+  (*emulator)->start();
+  auto port = hal::TermiosSerialPort::open((*emulator)->slavePath(), 9600);
+  ASSERT_TRUE(port.isOk());
+  std::uint8_t request[64];
+  lms::Telegram t;
+  // 0x77 outside installation mode is refused and echoes the block in force.
+  lms::ConfigBlock mm = lms::ConfigBlock::factoryDefault();
+  mm.setUnit(lms::Unit::kMm);
+  std::size_t n = lms::buildConfigure(mm, request, sizeof(request));
+  std::vector<std::uint8_t> reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  bool accepted = true;
+  lms::ConfigBlock echo;
+  ASSERT_EQ(lms::decodeConfigureReply(t, &accepted, &echo), lms::CodecResult::kOk);
+  EXPECT_FALSE(accepted);
+  EXPECT_EQ(echo.unit(), lms::Unit::kCm);
+  // Wrong password: result 0x01.
+  n = lms::buildInstallMode("SICK_PLS", request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  std::uint8_t result = 0;
+  ASSERT_EQ(lms::decodeSwitchModeReply(t, &result), lms::CodecResult::kOk);
+  EXPECT_EQ(result, 0x01);
+  n = lms::buildInstallMode("SICK_LMS", request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  ASSERT_EQ(lms::decodeSwitchModeReply(t, &result), lms::CodecResult::kOk);
+  EXPECT_EQ(result, 0x00);
+  // 32 data bytes (ARIA/ORO length) are accepted; the reply carries all 34.
+  n = lms::buildTelegram(0x00, lms::kCmdConfigure, mm.bytes.data(), 32, request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  EXPECT_EQ(t.data_size, 1 + lms::kConfigBlockBytes);
+  ASSERT_EQ(lms::decodeConfigureReply(t, &accepted, &echo), lms::CodecResult::kOk);
+  EXPECT_TRUE(accepted);
+  EXPECT_EQ(echo.unit(), lms::Unit::kMm);
+  // 0x74 reads it back; 0x31 reports unit and variant.
+  n = lms::buildRequest(lms::kCmdRequestConfig, request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  ASSERT_EQ(lms::decodeConfigReply(t, &echo), lms::CodecResult::kOk);
+  EXPECT_EQ(echo, mm);
+  n = lms::buildRequest(lms::kCmdRequestStatus, request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  lms::StatusBlock status;
+  ASSERT_EQ(lms::decodeStatusReply(t, &status), lms::CodecResult::kOk);
+  EXPECT_EQ(status.unit, lms::Unit::kMm);
+  EXPECT_EQ(status.angle_deg, 180);
+  EXPECT_EQ(status.resolution_cdeg, 100);
+  EXPECT_EQ(status.operating_mode, lms::kModeInstallation);
+  // An unknown command gets 0x92.
+  n = lms::buildRequest(0x7E, request, sizeof(request));
+  reply = askEmulator(port->get(), request, n);
+  ASSERT_EQ(lms::parseTelegram(reply.data(), reply.size(), lms::Direction::kFromDevice, &t),
+            lms::CodecResult::kOk);
+  EXPECT_EQ(t.command, lms::kReplyIncorrectCommand);
+  EXPECT_EQ((*emulator)->stats().config_writes, 1u);
+}
+
 }  // namespace
 }  // namespace deltamap
