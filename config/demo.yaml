@@ -1,5 +1,6 @@
 # A short demonstration: 10 simulated minutes of the paper's Fig. 4 warehouse with three
-# wandering robots and a forklift changing a container every 30 s.
+# robots running the Δ-mapping brain (wander policy for motion) and a forklift changing a
+# container every 30 s.
 #   deltamap-sim config/demo.yaml --out /tmp/demo
 scenario:
   name: demo
@@ -41,6 +42,6 @@ scenario:
     mount_x_m: 0.16
   time_map: {forgetting_time_s: 600}
   robots:
-    - {name: r1, start: [2.5, 2.5, 0], brain: wander}
-    - {name: r2, start: [17.5, 17.5, 90], brain: wander}
-    - {name: r3, start: [32.5, 32.5, 180], brain: wander}
+    - {name: r1, start: [2.5, 2.5, 0], brain: delta_mapper}
+    - {name: r2, start: [17.5, 17.5, 90], brain: delta_mapper}
+    - {name: r3, start: [32.5, 32.5, 180], brain: delta_mapper}

@@ -26,6 +26,6 @@ scenario:
   laser: {beam_count: 181, range_max_m: 8.183, noise_sigma_m: 0.01, rate_hz: 10}
   time_map: {forgetting_time_s: 600}
   robots:
-    - {name: r1, start: [2.5, 2.5, 0], brain: wander}
-    - {name: r2, start: [17.5, 17.5, 90], brain: wander}
-    - {name: r3, start: [32.5, 32.5, 180], brain: wander}
+    - {name: r1, start: [2.5, 2.5, 0], brain: delta_mapper}
+    - {name: r2, start: [17.5, 17.5, 90], brain: delta_mapper}
+    - {name: r3, start: [32.5, 32.5, 180], brain: delta_mapper}

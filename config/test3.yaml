@@ -1,8 +1,8 @@
 # Paper §5.3, simulation test 3 (roles): robot 1 performs Δ-mapping and sends its map
 # variations, robot 2 only receives and merges them, robot 3 does neither. One run; the
 # paper's Fig. 7 shows robot 3 losing localization after ~3800 s and robot 2 after ~4720 s.
-# Brains are "wander" until the Δ-mapping pipeline registers its brain; the roles are passed
-# to every brain through BrainContext.
+# Every robot runs the delta_mapper brain (core::DeltaMapper); the roles are passed
+# to it through BrainContext (delta_mapping_enabled, accept_peer_maps, sending tiles).
 #   deltamap-sim config/test3.yaml --out /tmp/test3
 scenario:
   name: paper-test3
@@ -31,13 +31,13 @@ scenario:
   robots:
     - name: r1
       start: [2.5, 2.5, 0]
-      brain: wander
+      brain: delta_mapper
       role: {delta_mapping: true, send_maps: true, receive_maps: true}
     - name: r2
       start: [17.5, 17.5, 90]
-      brain: wander
+      brain: delta_mapper
       role: {delta_mapping: false, send_maps: false, receive_maps: true}
     - name: r3
       start: [32.5, 32.5, 180]
-      brain: wander
+      brain: delta_mapper
       role: {delta_mapping: false, send_maps: false, receive_maps: false}

@@ -53,7 +53,7 @@ void BM_DiffDriveStep(benchmark::State& state) {
 BENCHMARK(BM_DiffDriveStep);
 
 // One lockstep run of simulated seconds range(0); counter sim_speed_up = simulated s per CPU s.
-void runScenarioBench(benchmark::State& state, bool keep_time_map) {
+void runScenarioBench(benchmark::State& state, const char* brain, bool keep_time_map) {
   auto s = loadScenarioFile(std::string(DELTAMAP_SOURCE_DIR) + "/config/demo.yaml");
   if (!s) {
     state.SkipWithError(s.status().toString().c_str());
@@ -61,7 +61,10 @@ void runScenarioBench(benchmark::State& state, bool keep_time_map) {
   }
   Scenario sc = *s;
   sc.duration_s = static_cast<double>(state.range(0));
-  for (RobotSpec& r : sc.robots) r.brain_options["keep_time_map"] = keep_time_map;
+  for (RobotSpec& r : sc.robots) {
+    r.brain = brain;
+    if (std::string(brain) == "wander") r.brain_options["keep_time_map"] = keep_time_map;
+  }
   RunnerOptions opt;
   opt.progress = false;
   opt.write_maps = false;
@@ -80,11 +83,21 @@ void runScenarioBench(benchmark::State& state, bool keep_time_map) {
   std::filesystem::remove_all(dir);
 }
 
-void BM_ThreeRobotsLaserDynamics(benchmark::State& state) { runScenarioBench(state, false); }
+void BM_ThreeRobotsLaserDynamics(benchmark::State& state) {
+  runScenarioBench(state, "wander", false);
+}
 BENCHMARK(BM_ThreeRobotsLaserDynamics)->Arg(300)->Unit(benchmark::kMillisecond)->Iterations(2);
 
-void BM_ThreeRobotsWithTimeMaps(benchmark::State& state) { runScenarioBench(state, true); }
+void BM_ThreeRobotsWithTimeMaps(benchmark::State& state) {
+  runScenarioBench(state, "wander", true);
+}
 BENCHMARK(BM_ThreeRobotsWithTimeMaps)->Arg(300)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// The full pipeline per robot (pose tracking, time-map, Δ-awareness, local Δ-mapping inline).
+void BM_ThreeRobotsDeltaMapper(benchmark::State& state) {
+  runScenarioBench(state, "delta_mapper", true);
+}
+BENCHMARK(BM_ThreeRobotsDeltaMapper)->Arg(120)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace deltamap::sim

@@ -1,12 +1,14 @@
 #include "simulator/batch_runner/robot_brain.h"
 
+#include "simulator/batch_runner/delta_mapper_brain.h"
 #include "simulator/batch_runner/wander_brain.h"
 
 namespace deltamap::sim {
 
 BrainFactory::BrainFactory() {
-  // Built-in brains. The Δ-mapping pipeline registers here as "delta_mapper" when it lands.
+  // Built-in brains: the starting policy on odometry, and the paper's Δ-mapping pipeline.
   add("wander", &WanderBrain::create);
+  add("delta_mapper", &DeltaMapperBrain::create);
 }
 
 BrainFactory& BrainFactory::instance() {

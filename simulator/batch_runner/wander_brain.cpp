@@ -24,7 +24,7 @@ core::Status WanderOptions::validate() const {
 }
 
 WanderBrain::WanderBrain(const BrainContext& context, const WanderOptions& options)
-    : context_(context), options_(options), random_(context.seed ^ 0x3a9d3ULL) {
+    : context_(context), options_(options), policy_(options, context.seed) {
   last_odometry_.pose = {};
   if (context.initial_map != nullptr && options.keep_time_map) {
     const core::GridGeometry& g = context.initial_map->geometry;
@@ -37,15 +37,20 @@ WanderBrain::WanderBrain(const BrainContext& context, const WanderOptions& optio
   }
 }
 
-core::Result<std::unique_ptr<RobotBrain>> WanderBrain::create(const BrainContext& context) {
+core::Result<WanderOptions> parseWanderOptions(const YAML::Node& n,
+                                               const std::vector<std::string>& other_keys,
+                                               YAML::Node* others) {
   WanderOptions o;
-  const YAML::Node& n = context.options;
   try {
     if (n && n.IsMap()) {
       for (const auto& kv : n) {
         const std::string key = kv.first.as<std::string>();
         if (key == "keep_time_map") {
           o.keep_time_map = kv.second.as<bool>();
+          continue;
+        }
+        if (std::find(other_keys.begin(), other_keys.end(), key) != other_keys.end()) {
+          if (others != nullptr) (*others)[key] = kv.second;
           continue;
         }
         double* field = key == "cruise_v_mps"           ? &o.cruise_v_mps
@@ -56,19 +61,25 @@ core::Result<std::unique_ptr<RobotBrain>> WanderBrain::create(const BrainContext
                         : key == "wander_change_s"      ? &o.wander_change_s
                                                         : nullptr;
         if (field == nullptr) {
-          return core::invalidArgument("wander brain_options: unknown key '" + key + "'");
+          return core::invalidArgument("brain_options: unknown key '" + key + "'");
         }
         *field = kv.second.as<double>();
       }
     } else if (n && !n.IsNull()) {
-      return core::invalidArgument("wander brain_options: expected a mapping");
+      return core::invalidArgument("brain_options: expected a mapping");
     }
   } catch (const YAML::Exception& e) {
-    return core::invalidArgument(std::string("wander brain_options: ") + e.what());
+    return core::invalidArgument(std::string("brain_options: ") + e.what());
   }
   core::Status v = o.validate();
   if (!v) return v;
-  return std::unique_ptr<RobotBrain>(new WanderBrain(context, o));
+  return o;
+}
+
+core::Result<std::unique_ptr<RobotBrain>> WanderBrain::create(const BrainContext& context) {
+  auto o = parseWanderOptions(context.options, {}, nullptr);
+  if (!o) return core::invalidArgument("wander " + o.status().message());
+  return std::unique_ptr<RobotBrain>(new WanderBrain(context, *o));
 }
 
 void WanderBrain::onOdometry(const core::Odometry& odometry) { last_odometry_ = odometry; }
@@ -87,7 +98,13 @@ void WanderBrain::onScan(const core::Scan& scan, const core::Odometry& odometry)
     inserter_->insert(estimatedPose().compose(context_.T_robot_laser), scan, map_.get(),
                       time_map_.get());
   }
+  policy_.onScan(scan);
+}
 
+WanderPolicy::WanderPolicy(const WanderOptions& options, std::uint64_t seed)
+    : options_(options), random_(seed ^ 0x3a9d3ULL) {}
+
+void WanderPolicy::onScan(const core::Scan& scan) {
   const double half = options_.front_half_angle_deg * kDegToRad;
   double front = scan.range_max_m, left_sum = 0.0, right_sum = 0.0;
   for (int i = 0; i < scan.beam_count; ++i) {
@@ -134,8 +151,7 @@ void WanderBrain::onScan(const core::Scan& scan, const core::Odometry& odometry)
 }
 
 void WanderBrain::velocityCommand(double* v_mps, double* w_radps) {
-  *v_mps = v_;
-  *w_radps = w_;
+  policy_.command(v_mps, w_radps);
 }
 
 }  // namespace deltamap::sim

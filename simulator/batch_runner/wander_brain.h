@@ -1,6 +1,8 @@
 #pragma once
 
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "core/grid/occupancy_grid.h"
 #include "core/grid/scan_insertion.h"
@@ -22,6 +24,35 @@ struct WanderOptions {
   core::Status validate() const;
 };
 
+// The paper's starting obstacle-avoidance policy on its own (shared by the brains): drive
+// forward, turn away from near laser returns towards the side with more room, random nudges.
+class WanderPolicy {
+ public:
+  WanderPolicy(const WanderOptions& options, std::uint64_t seed);
+  // Updates the command from a scan.
+  void onScan(const core::Scan& scan);
+  // The base reported a stall: back off while turning for a second.
+  void onStall() { stall_escape_ = 10; }
+  void command(double* v_mps, double* w_radps) const {
+    *v_mps = v_;
+    *w_radps = w_;
+  }
+
+ private:
+  WanderOptions options_;
+  SimRandom random_;
+  double v_ = 0.0, w_ = 0.0;
+  int turn_sign_ = 1;
+  double nudge_w_ = 0.0;
+  int nudge_scans_ = 0;
+  int stall_escape_ = 0;
+};
+
+// Reads WanderOptions from a brain_options node (unknown keys are errors).
+core::Result<WanderOptions> parseWanderOptions(const YAML::Node& node,
+                                               const std::vector<std::string>& other_keys,
+                                               YAML::Node* others);
+
 // The paper's starting policy: drive forward, turn away from near laser returns. Estimated
 // pose = odometry (no localization); keeps the initial map M0 unchanged and updates a time-map
 // from its scans at the estimated pose, so maps, time-maps and acceptance can be scored before
@@ -37,22 +68,17 @@ class WanderBrain final : public RobotBrain {
   void velocityCommand(double* v_mps, double* w_radps) override;
   const core::OccupancyGrid* map() const override { return map_.get(); }
   const core::TimeMap* timeMap() const override { return time_map_.get(); }
-  void onStall() override { stall_escape_ = 10; }
+  void onStall() override { policy_.onStall(); }
 
  private:
   BrainContext context_;
   WanderOptions options_;
-  SimRandom random_;
+  WanderPolicy policy_;
   core::Odometry last_odometry_;
   std::unique_ptr<core::OccupancyGrid> map_;
   std::unique_ptr<core::TimeMap> time_map_;
   std::unique_ptr<core::ScanInserter> inserter_;
   core::TimestampUs last_scan_us_ = -1;
-  double v_ = 0.0, w_ = 0.0;
-  int turn_sign_ = 1;
-  double nudge_w_ = 0.0;
-  int nudge_scans_ = 0;
-  int stall_escape_ = 0;
 };
 
 }  // namespace deltamap::sim

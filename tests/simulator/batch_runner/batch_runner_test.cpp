@@ -8,6 +8,7 @@
 
 #include "hal/files/ros_map.h"
 #include "simulator/batch_runner/batch_runner.h"
+#include "simulator/batch_runner/delta_mapper_brain.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/batch_runner/scenario.h"
 
@@ -125,7 +126,12 @@ TEST(BatchRunnerTest, SameSeedGivesIdenticalOutputsDifferentSeedDoesNot) {
   auto summary = YAML::LoadFile(a + "/summary.yaml");
   EXPECT_EQ(summary["result"]["changes"].as<int>(), ra.changes);
   EXPECT_EQ(summary["result"]["robots"].size(), 3u);
-  for (const RobotRunResult& r : ra.robots) EXPECT_GT(r.distance_m, 3.0) << r.name;
+  for (const RobotRunResult& r : ra.robots) {
+    EXPECT_GT(r.distance_m, 3.0) << r.name;
+    EXPECT_EQ(r.brain, "delta_mapper");
+    EXPECT_LT(r.mean_error_m, 0.3) << r.name;  // the pipeline tracks against its map
+    EXPECT_GT(r.final_acceptance, 0.9) << r.name;
+  }
 }
 
 TEST(BatchRunnerTest, RunScenarioWritesEq5AcrossRuns) {
@@ -184,6 +190,42 @@ TEST(BatchRunnerTest, RosMapAsStaticPartWithSlots) {
   EXPECT_EQ(initial->cells[initial->geometry.linear(free_cell)], 0);
   EXPECT_EQ(initial->cells[initial->geometry.linear(wall)], 100);
   EXPECT_GE(rr.changes, 2);  // both slots emptied (then maybe refilled) by the forklift
+}
+
+TEST(MapTileCodecTest, RoundTripAndMalformedMessages) {
+  const core::GridGeometry g = *core::GridGeometry::create({}, 0.05, 100, 80);
+  core::OccupancyGrid map(g, core::OccupancyGridOptions{});
+  core::TimeMap tm(g, core::TimeMapOptions{});
+  for (std::int64_t i = 0; i < g.cellCount(); ++i)
+    map.setLogOdds(i, static_cast<std::int16_t>((i * 37) % 900 - 450));
+  tm.step(100.0);
+  tm.touch(g.linear({40, 21}));
+  const core::CellWindow w{32, 16, 64, 48};
+  std::vector<std::uint8_t> msg;
+  encodeMapTile(w, map, tm, &msg);
+  ASSERT_EQ(msg.size(), 20u + 3u * 32u * 32u);
+  std::vector<std::int16_t> lo(1024);
+  std::vector<std::uint8_t> times(1024);
+  core::CellWindow out;
+  ASSERT_TRUE(decodeMapTile(msg.data(), msg.size(), g, 1024, &out, lo.data(), times.data()).isOk());
+  EXPECT_EQ(out.x0, 32);
+  EXPECT_EQ(out.y1, 48);
+  EXPECT_EQ(lo[5 * 32 + 8], map.logOdds(g.linear({40, 21})));
+  EXPECT_EQ(times[5 * 32 + 8], 255);
+  EXPECT_LT(times[0], 255);
+  // Truncated, wrong magic, window outside the map, oversize, length mismatch.
+  EXPECT_FALSE(decodeMapTile(msg.data(), 10, g, 1024, &out, lo.data(), times.data()).isOk());
+  std::vector<std::uint8_t> bad = msg;
+  bad[0] = 'X';
+  EXPECT_FALSE(
+      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
+  bad = msg;
+  bad[12] = 200;  // x1 = 200 > width
+  EXPECT_FALSE(
+      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
+  EXPECT_FALSE(decodeMapTile(msg.data(), msg.size(), g, 512, &out, lo.data(), times.data()).isOk());
+  EXPECT_FALSE(
+      decodeMapTile(msg.data(), msg.size() - 1, g, 1024, &out, lo.data(), times.data()).isOk());
 }
 
 // A test brain: drives straight, counts what it gets and talks to its team mates.
