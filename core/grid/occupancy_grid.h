@@ -48,12 +48,16 @@ class OccupancyGrid {
   const GridGeometry& geometry() const { return geometry_; }
   const OccupancyGridOptions& options() const { return options_; }
 
+  // Log-odds of a cell (linear index, see GridGeometry::linear).
   std::int16_t logOdds(std::int64_t index) const { return cells_[index]; }
+  // Sets a cell's log-odds, clamped to [clamp_min, clamp_max].
   void setLogOdds(std::int64_t index, std::int16_t value);
   // Hit / miss update of one cell (clamped).
   void applyHit(std::int64_t index);
   void applyMiss(std::int64_t index);
 
+  // Tri-state of a cell: occupied at or above occupied_threshold, free at or below
+  // free_threshold, unknown between (never-observed cells are 0, so unknown).
   CellState state(std::int64_t index) const;
   // Tri-state of a log-odds value under this grid's thresholds.
   CellState stateOf(std::int16_t log_odds) const;
@@ -61,14 +65,19 @@ class OccupancyGrid {
   double probability(std::int64_t index) const;
 
   // Whole-grid conversions. fromProbability maps -1 to unknown (0), p% to the log-odds of p
-  // clamped, so thresholds decide the tri-state view.
+  // clamped, so thresholds decide the tri-state view. toProbability writes -1 for cells never
+  // observed (0) and otherwise the rounded percentage, nudged so that reading it back with
+  // fromProbability gives the same tri-state (exhaustively tested). Both resize *out.
   void toTriState(TriStateGrid* out) const;
   void toProbability(ProbabilityGrid* out) const;
-  // Refuses a grid whose geometry differs from this grid's.
+  // Refuses (leaving the map untouched) a grid whose geometry or cell count differs from this
+  // grid's, or holding values outside -1..100.
   Status fromProbability(const ProbabilityGrid& in);
-  // Sets every cell from a tri-state value (free → clamp_min, occupied → clamp_max).
+  // Sets every cell from a tri-state value (free → clamp_min, occupied → clamp_max, unknown →
+  // 0); refuses mismatched geometry or values above 2, leaving the map untouched.
   Status fromTriState(const TriStateGrid& in);
 
+  // Raw cells, row-major (cellCount() values). Writers keep them within the clamp range.
   const std::vector<std::int16_t>& data() const { return cells_; }
   std::vector<std::int16_t>& mutableData() { return cells_; }
 

@@ -26,6 +26,16 @@ struct ScanInsertionOptions {
 // wins over misses of the same scan (Cartographer's "update once per scan"); a cell hit by
 // several beams of one scan gets one hit. Rays are traced with the traversal of traverseRay
 // (same cells, same corner rule), clipped to the grid.
+// How (all exact, tested cell by cell against the obvious per-ray implementation):
+//  1. every traced cell gets a byte mark (1 miss, 2 hit) in a per-cell array: the marks are the
+//     once-per-scan dedup; SegmentMarker writes them per major-axis cell boundary (a fixed-point
+//     add and a store, no per-cell branching);
+//  2. near the laser, where beams overlap, the cells that every beam of a run of consecutive
+//     beams must cross (inside a disc no beam ends in, and whose cells the 0.5° fan cannot
+//     miss) are marked by rasterising that sector row by row; those beams are then traced only
+//     outside it;
+//  3. the scan's window is swept in 8-cell chunks: marked cells get their log-odds update and
+//     time-map stamp (SSE2 for fully marked chunks), and the marks are cleared on the way.
 // Reserves all its buffers at construction; insert() never allocates.
 class ScanInserter {
  public:
@@ -37,7 +47,9 @@ class ScanInserter {
   // (nothing touched, counted in rejectedScans()).
   void insert(const Pose2& T_world_laser, const Scan& scan, OccupancyGrid* grid, TimeMap* time_map);
 
+  // Bounding window of the cells touched since the last clearDirty() (empty if none).
   const CellWindow& dirtyWindow() const { return dirty_; }
+  // Starts a new dirty window (e.g. after the touched tiles were dispatched).
   void clearDirty();
 
   const GridGeometry& geometry() const { return geometry_; }
