@@ -394,9 +394,9 @@ void Lms200Driver::stop() {
   if (!port_->isOpen()) return;
   // Best effort: stop streaming, then leave the LMS at its power-on rate (§A11.9).
   stop_requested_.store(false);
-  simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, 1);
+  simpleMode(lms200::kModeOnRequest, options_.reply_timeout_us, 2);
   if (options_.return_to_9600_on_shutdown && port_->baud() != 9600) {
-    if (simpleMode(lms200::kModeBaud9600, options_.reply_timeout_us, 1).isOk()) {
+    if (simpleMode(lms200::kModeBaud9600, options_.reply_timeout_us, 2).isOk()) {
       port_->setBaud(9600);
     }
   }
