@@ -108,9 +108,10 @@ CodecStatus encodeCommand(std::uint8_t command, std::uint8_t* out, std::size_t c
 CodecStatus encodeIntCommand(std::uint8_t command, int value, std::uint8_t* out,
                              std::size_t capacity, std::size_t* written);
 
-// A command with a string argument: 0x2B, one length byte, the bytes (ARCOS form); at most
-// kMaxCommandStringBytes so the packet stays within 200 bytes.
+// Longest string argument that keeps a command packet within 200 bytes.
 constexpr std::size_t kMaxCommandStringBytes = kMaxSentPacketBytes - 8;
+
+// A command with a string argument: 0x2B, one length byte, the bytes (ARCOS form).
 CodecStatus encodeStringCommand(std::uint8_t command, std::string_view text, std::uint8_t* out,
                                 std::size_t capacity, std::size_t* written);
 
@@ -159,8 +160,9 @@ struct FixedString {
   }
 };
 
-// Reply to SYNC2: type 2 then three NUL-terminated strings (§B4).
+// Longest name / class / subclass accepted from a SYNC2 reply.
 constexpr std::size_t kMaxIdentityChars = 64;
+// Reply to SYNC2: type 2 then three NUL-terminated strings (§B4).
 struct RobotIdentity {
   FixedString<kMaxIdentityChars> name;
   FixedString<kMaxIdentityChars> robot_class;
@@ -181,6 +183,7 @@ struct SonarReading {
   std::uint16_t range = 0;  // robot units (x RangeConvFactor -> mm)
 };
 
+// Most sonar readings one SIP may carry (sonar numbers are 0..31).
 constexpr std::size_t kMaxSonarReadings = 32;
 
 // A decoded standard SIP in raw robot units (§B6). Optional tail fields are marked present
@@ -244,13 +247,15 @@ struct EncoderPac {
   std::int32_t left = 0;
   std::int32_t right = 0;
 };
+// Parses a validated ENCODERpac.
 CodecStatus parseEncoderPac(const std::uint8_t* packet, std::size_t size, EncoderPac* out);
+// Builds an ENCODERpac (emulator side).
 CodecStatus buildEncoderPac(const EncoderPac& encoder, std::uint8_t* out, std::size_t capacity,
                             std::size_t* written);
 
 // Leading fields of the CONFIGpac (type 0x20, §B8) up to ResetBaud; later fields (GyroType
 // .. firmware version) only when present.
-constexpr std::size_t kMaxConfigChars = 32;
+constexpr std::size_t kMaxConfigChars = 32;  // longest CONFIGpac string accepted
 struct ConfigPac {
   FixedString<kMaxConfigChars> robot_type;
   FixedString<kMaxConfigChars> subtype;
@@ -287,6 +292,7 @@ struct ConfigPac {
   std::uint16_t shutdown_voltage = 0;
   FixedString<kMaxConfigChars> firmware_version;
 };
+// Parses a validated CONFIGpac; kTruncated when a leading field is missing.
 CodecStatus parseConfigPac(const std::uint8_t* packet, std::size_t size, ConfigPac* out);
 // Builds a CONFIGpac with every field above (emulator side).
 CodecStatus buildConfigPac(const ConfigPac& config, std::uint8_t* out, std::size_t capacity,

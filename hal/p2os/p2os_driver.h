@@ -94,6 +94,7 @@ class P2osDriver final : public MobileBase {
   core::Status stop() override;
   BaseStats stats() const override;
 
+  // Detailed health counters (snapshot).
   P2osCounters counters() const;
   // Name, class and subclass from the last SYNC2 reply.
   p2os::RobotIdentity identity() const;

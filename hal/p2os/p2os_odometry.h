@@ -48,6 +48,7 @@ enum class OdometryUpdate {
 // resets and reconnects by re-anchoring.
 class OdometryIntegrator {
  public:
+  // options must have passed validate().
   explicit OdometryIntegrator(const ConversionOptions& options);
 
   // Feeds one SIP and writes pose (metres, radians) and velocities (m/s, rad/s) into *out
@@ -61,7 +62,9 @@ class OdometryIntegrator {
     options_ = options;
     anchored_ = false;
   }
+  // The current integrated pose (metres, radians).
   const core::Pose2& pose() const { return pose_; }
+  // How many SIP steps exceeded the plausibility limits so far.
   std::uint64_t discontinuities() const { return discontinuities_; }
 
   // Folds a 15-bit position difference into -0x1000..0x1000 per ARIA (differences beyond

@@ -136,13 +136,18 @@ class P2osEmulator {
   // initial line rate.
   void resetToPowerOn();
 
+  // True while a session is open (after OPEN, until CLOSE / reset).
   bool isOpen() const;
+  // True after ENABLE 1 in the open session.
   bool motorsEnabled() const;
+  // True while the watchdog holds the wheels (no client packet for watchdog_us).
   bool watchdogTripped() const;
+  // The HOST port rate the emulated controller uses (changed by HOSTBAUD, reset at power-on).
   int hostBaud() const;
   // Pose in the robot's own odometry frame (what the SIP encodes, before 15-bit wrapping).
   core::Pose2 odometryPose() const;
   P2osEmulatorCounters counters() const;
+  // Every valid command packet received so far (up to 8192), in arrival order.
   std::vector<ReceivedCommand> receivedCommands() const;
 
  private:
