@@ -117,7 +117,8 @@ void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, Tim
 }
 
 void ScanInserter::traceClipped(double x0, double y0, double x1, double y1,
-                                const detail::SegmentMarker& marker, CellWindow* win) {
+                                const detail::SegmentMarker& marker, CellWindow* win,
+                                const double* skip_from, const double* skip_to) {
   detail::GridSegment seg;
   seg.x0 = x0;
   seg.y0 = y0;
@@ -127,7 +128,7 @@ void ScanInserter::traceClipped(double x0, double y0, double x1, double y1,
   const bool inside =
       x0 >= 0.0 && y0 >= 0.0 && x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h && x1 < w && y1 < h;
   if (!inside && !detail::clipToGrid(geometry_, &seg)) return;
-  marker.mark(seg, win);
+  marker.mark(seg, win, skip_from, skip_to);
 }
 
 void ScanInserter::planSector(int first, int last, double increment, bool ccw, double ox,
@@ -318,10 +319,11 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
     const double ux = beam_ux_[i], uy = beam_uy_[i], len = beam_len_[i];
     const double ex = ox + ux * len, ey = oy + uy * len;
     if (split_from_[i] > 0.0) {
-      traceClipped(ox, oy, ox + ux * split_from_[i], oy + uy * split_from_[i], marker, &win);
-      traceClipped(ox + ux * split_to_[i], oy + uy * split_to_[i], ex, ey, marker, &win);
+      const double from[2] = {ox + ux * split_from_[i], oy + uy * split_from_[i]};
+      const double to[2] = {ox + ux * split_to_[i], oy + uy * split_to_[i]};
+      traceClipped(ox, oy, ex, ey, marker, &win, from, to);
     } else {
-      traceClipped(ox, oy, ex, ey, marker, &win);
+      traceClipped(ox, oy, ex, ey, marker, &win, nullptr, nullptr);
     }
     if (beam_state_[i] == kHit) {
       const double fx = std::floor(ex), fy = std::floor(ey);

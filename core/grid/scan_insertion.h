@@ -61,9 +61,10 @@ class ScanInserter {
   std::int64_t lastFilledCells() const { return last_filled_cells_; }
 
  private:
-  // Marks the cells of a grid-coordinate segment, clipped to the grid.
+  // Marks the cells of a grid-coordinate segment, clipped to the grid, leaving out those that
+  // touch it only between skip_from and skip_to (points on it, or null).
   void traceClipped(double x0, double y0, double x1, double y1, const detail::SegmentMarker& marker,
-                    CellWindow* win);
+                    CellWindow* win, const double* skip_from, const double* skip_to);
   // Beams first..last (consecutive, all traced, span <= π): fills the cells they all cross
   // near the laser and marks which beams need tracing only outside that sector. (Nested
   // narrower sectors of longer beams were tried: the extra fills cost what they saved.)
