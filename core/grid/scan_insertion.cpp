@@ -101,10 +101,45 @@ void ScanInserter::applyMarks(const CellWindow& window, OccupancyGrid* grid, Tim
           for (int j = 0; j < 8; ++j) stamps[i + j] = g;
         }
       } else {
+#if defined(__SSE2__)
+        // Partly marked (far from the laser, where beams separate): the same update blended
+        // by lane masks, so unmarked cells keep their exact values and nothing branches.
+        const __m128i zero = _mm_setzero_si128();
+        const __m128i m16 =
+            _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&chunk)), zero);
+        const __m128i marked = _mm_xor_si128(_mm_cmpeq_epi16(m16, zero), _mm_set1_epi16(-1));
+        if constexpr (kOccupancy) {
+          const __m128i is_hit = _mm_cmpeq_epi16(m16, _mm_set1_epi16(2));
+          const __m128i d = _mm_add_epi16(
+              _mm_set1_epi16(delta[1]),
+              _mm_and_si128(is_hit,
+                            _mm_set1_epi16(static_cast<std::int16_t>(delta[2] - delta[1]))));
+          __m128i* o = reinterpret_cast<__m128i*>(occ + i);
+          const __m128i old = _mm_loadu_si128(o);
+          const __m128i upd = _mm_min_epi16(
+              _mm_max_epi16(_mm_adds_epi16(old, d), _mm_set1_epi16(lo)), _mm_set1_epi16(hi));
+          _mm_storeu_si128(o,
+                           _mm_or_si128(_mm_and_si128(marked, upd), _mm_andnot_si128(marked, old)));
+        }
+        if constexpr (kTimeMap) {
+          const __m128d gg = _mm_set1_pd(g);
+          const __m128i lo32 = _mm_unpacklo_epi16(marked, marked);  // cells 0..3
+          const __m128i hi32 = _mm_unpackhi_epi16(marked, marked);  // cells 4..7
+          const __m128i m64[4] = {_mm_unpacklo_epi32(lo32, lo32), _mm_unpackhi_epi32(lo32, lo32),
+                                  _mm_unpacklo_epi32(hi32, hi32), _mm_unpackhi_epi32(hi32, hi32)};
+          for (int q = 0; q < 4; ++q) {
+            double* p = stamps + i + 2 * q;
+            const __m128d mask = _mm_castsi128_pd(m64[q]);
+            const __m128d old = _mm_loadu_pd(p);
+            _mm_storeu_pd(p, _mm_or_pd(_mm_and_pd(mask, gg), _mm_andnot_pd(mask, old)));
+          }
+        }
+#else
         for (int j = 0; j < 8; ++j) {
           const std::uint8_t m = static_cast<std::uint8_t>(chunk >> (8 * j));
           if (m != 0) applyOne(i + j, m);
         }
+#endif
       }
     }
     for (; i < end; ++i) {
