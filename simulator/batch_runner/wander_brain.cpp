@@ -117,8 +117,10 @@ void WanderPolicy::onScan(const core::Scan& scan) {
   }
 
   if (stall_escape_ > 0) {
+    // Blocked: back off only when the way ahead is blocked too (the laser cannot see behind,
+    // and whatever stopped us may be there), otherwise creep forward away from it.
     --stall_escape_;
-    v_ = -0.15;
+    v_ = front < options_.stop_distance_m ? -0.15 : 0.15;
     w_ = turn_sign_ * options_.turn_w_radps;
     return;
   }

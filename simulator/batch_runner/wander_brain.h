@@ -31,7 +31,8 @@ class WanderPolicy {
   WanderPolicy(const WanderOptions& options, std::uint64_t seed);
   // Updates the command from a scan.
   void onScan(const core::Scan& scan);
-  // The base reported a stall: back off while turning for a second.
+  // The base reported a stall: for a second, turn while backing off (way ahead blocked) or
+  // creeping forward (way ahead clear).
   void onStall() { stall_escape_ = 10; }
   void command(double* v_mps, double* w_radps) const {
     *v_mps = v_;

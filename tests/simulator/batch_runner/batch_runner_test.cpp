@@ -11,6 +11,7 @@
 #include "simulator/batch_runner/delta_mapper_brain.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/batch_runner/scenario.h"
+#include "simulator/batch_runner/wander_brain.h"
 
 namespace deltamap::sim {
 namespace {
@@ -190,6 +191,43 @@ TEST(BatchRunnerTest, RosMapAsStaticPartWithSlots) {
   EXPECT_EQ(initial->cells[initial->geometry.linear(free_cell)], 0);
   EXPECT_EQ(initial->cells[initial->geometry.linear(wall)], 100);
   EXPECT_GE(rr.changes, 2);  // both slots emptied (then maybe refilled) by the forklift
+}
+
+core::Scan uniformScan(double range_m) {
+  core::Scan s;
+  s.beam_count = 181;
+  s.angle_min_rad = -1.5707963267948966;
+  s.angle_increment_rad = 3.141592653589793 / 180.0;
+  s.range_max_m = 8.0;
+  for (int i = 0; i < s.beam_count; ++i) s.ranges_m[i] = static_cast<float>(range_m);
+  return s;
+}
+
+TEST(WanderPolicyTest, AvoidsObstaclesAndEscapesStallsTheRightWay) {
+  WanderPolicy p(WanderOptions{}, 1);
+  double v = 0, w = 0;
+  p.onScan(uniformScan(6.0));
+  p.command(&v, &w);
+  EXPECT_DOUBLE_EQ(v, WanderOptions{}.cruise_v_mps);
+  p.onScan(uniformScan(0.9));  // something ahead: slow down and turn
+  p.command(&v, &w);
+  EXPECT_GT(v, 0.0);
+  EXPECT_LT(v, WanderOptions{}.cruise_v_mps);
+  EXPECT_NE(w, 0.0);
+  p.onScan(uniformScan(0.3));  // very close: turn in place
+  p.command(&v, &w);
+  EXPECT_EQ(v, 0.0);
+  EXPECT_NE(w, 0.0);
+  // Stalled with the way ahead clear (blocked from behind): move forward, never back.
+  p.onStall();
+  p.onScan(uniformScan(6.0));
+  p.command(&v, &w);
+  EXPECT_GT(v, 0.0);
+  // Stalled with the way ahead blocked: back off.
+  p.onStall();
+  p.onScan(uniformScan(0.3));
+  p.command(&v, &w);
+  EXPECT_LT(v, 0.0);
 }
 
 TEST(MapTileCodecTest, RoundTripAndMalformedMessages) {
