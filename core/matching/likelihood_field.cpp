@@ -82,6 +82,10 @@ Status LikelihoodField::update(const OccupancyGrid& map, const CellWindow& chang
       << map.geometry().height() << " cells (or another origin / resolution)";
     return invalidArgument(s.str());
   }
+  if (changed.empty()) {
+    last_updated_ = CellWindow{0, 0, 0, 0};
+    return Status::ok();
+  }
   const CellWindow target = clip({changed.x0 - reach_cells_, changed.y0 - reach_cells_,
                                   changed.x1 + reach_cells_, changed.y1 + reach_cells_});
   last_updated_ = target;

@@ -48,6 +48,10 @@ class AllocationCounter {
 #endif
 
 #ifdef DELTAMAP_ALLOC_COUNTER_NEW_ONLY
+// GCC cannot see that these replacements pair malloc with free.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t size) {
   deltamap::core::testing::noteAllocation();
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;

@@ -124,6 +124,21 @@ TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
   EXPECT_GT(changed_cells, 1000u);
 }
 
+TEST(LikelihoodFieldTest, UpdateDoesNotAllocateAndIgnoresEmptyWindows) {
+  const Warehouse& w = warehouse();
+  LikelihoodField field(w.geometry, LikelihoodFieldOptions());
+  long allocations = 0;
+  {
+    testing::AllocationCounter counter;
+    if (!field.rebuild(w.map).isOk()) ++allocations;
+    if (!field.update(w.map, CellWindow{300, 300, 340, 330}).isOk()) ++allocations;
+    allocations += counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(field.update(w.map, CellWindow{10, 10, 10, 20}).isOk());
+  EXPECT_TRUE(field.lastUpdatedWindow().empty());
+}
+
 TEST(LikelihoodFieldTest, RefusesOtherGeometry) {
   const Warehouse& w = warehouse();
   const GridGeometry other = GridGeometry::create(Pose2{}, 0.05, 100, 100).value();
