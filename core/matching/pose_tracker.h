@@ -12,7 +12,7 @@ namespace deltamap::core {
 
 struct PoseTrackerOptions {
   Pose2 T_robot_laser;  // laser mounting pose on the robot
-  int beam_stride = 2;  // use every n-th beam for matching
+  int beam_stride = 3;  // use every n-th beam for matching (361 beams → 121)
   CeresScanMatcherOptions matcher;
   // A match whose near fraction is below this is "bad"; its correction is not applied
   // (odometry only) and it counts toward the lost state.
