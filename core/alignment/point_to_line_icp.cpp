@@ -26,6 +26,10 @@ void OrientedPoints::fromScan(const Scan& scan, const Pose2& T_robot_laser, int 
     const double r = scan.ranges_m[static_cast<std::size_t>(i)], a = scan.angle(i);
     T_robot_laser.transformPoint(r * std::cos(a), r * std::sin(a), &ax[static_cast<std::size_t>(n)],
                                  &ay[static_cast<std::size_t>(n)]);
+    if (!std::isfinite(ax[static_cast<std::size_t>(n)]) ||
+        !std::isfinite(ay[static_cast<std::size_t>(n)])) {
+      continue;  // corrupt angles: drop the beam
+    }
     beam[static_cast<std::size_t>(n)] = i;
     ++n;
   }

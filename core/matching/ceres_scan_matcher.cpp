@@ -22,6 +22,7 @@ void ScanPoints::fromScan(const Scan& scan, const Pose2& T_robot_laser, int stri
     const double a = scan.angle(i);
     double x, y;
     T_robot_laser.transformPoint(r * std::cos(a), r * std::sin(a), &x, &y);
+    if (!std::isfinite(x) || !std::isfinite(y)) continue;  // corrupt angles: drop the beam
     x_m[static_cast<std::size_t>(count)] = x;
     y_m[static_cast<std::size_t>(count)] = y;
     ++count;

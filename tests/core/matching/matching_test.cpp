@@ -428,6 +428,23 @@ TEST(PoseTrackerTest, GoesLostWhenScansDoNotFitAndRecoversWithHysteresis) {
   EXPECT_STREQ(trackingStateName(back.state), "tracking");
 }
 
+TEST(PoseTrackerTest, CorruptScanFallsBackToOdometry) {
+  const Warehouse& w = warehouse();
+  std::mt19937 rng(17);
+  const Pose2 truth{2.5, 12.0, M_PI / 2};
+  Scan scan = scanAt(w.boxes, truth, &rng);
+  scan.angle_increment_rad = std::nan("");
+  scan.beam_count = 100000;  // beyond capacity: clamped, never read past the arrays
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(truth, Pose2{});
+  const TrackingEstimate& e = tracker.onScan(&w.field, scan, Pose2{0.1, 0.0, 0.0});
+  EXPECT_FALSE(e.corrected);
+  EXPECT_TRUE(e.T_map_robot.isFinite());
+  EXPECT_NEAR(e.T_map_robot.y_m, 12.1, 1e-9);  // odometry moved the robot 0.1 m forward
+  const TrackingEstimate& f = tracker.onScan(&w.field, scan, Pose2{std::nan(""), 0.0, 0.0});
+  EXPECT_TRUE(f.T_map_robot.isFinite());
+}
+
 TEST(PoseTrackerTest, WithoutFieldFollowsOdometry) {
   PoseTracker tracker{PoseTrackerOptions()};
   tracker.initialize(Pose2{1.0, 1.0, 0.0}, Pose2{5.0, 5.0, M_PI / 2});
