@@ -7,7 +7,7 @@ scenario:
   seed: 1
   runs: 1
   duration_s: 600
-  output_dir: sim-out/demo
+  output_dir: out/sim-demo
   layout: layouts/fig4.yaml
   physics_dt_s: 0.01
   odometry_period_s: 0.1

@@ -7,7 +7,7 @@ scenario:
   seed: 100
   runs: 10
   duration_s: 8400        # 140 changes after the first minute, as in Fig. 5
-  output_dir: sim-out/test1
+  output_dir: out/sim-test1
   layout: layouts/fig4.yaml
   physics_dt_s: 0.01
   odometry_period_s: 0.1

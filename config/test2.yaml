@@ -6,7 +6,7 @@ scenario:
   seed: 200
   runs: 1
   duration_s: 39420       # 60 s + 328 × 120 s
-  output_dir: sim-out/test2
+  output_dir: out/sim-test2
   layout: layouts/fig4.yaml
   physics_dt_s: 0.01
   odometry_period_s: 0.1

@@ -9,7 +9,7 @@ scenario:
   seed: 300
   runs: 1
   duration_s: 7200
-  output_dir: sim-out/test3
+  output_dir: out/sim-test3
   layout: layouts/fig4.yaml
   physics_dt_s: 0.01
   odometry_period_s: 0.1

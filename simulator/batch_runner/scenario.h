@@ -42,7 +42,7 @@ struct Scenario {
   std::uint64_t seed = 1;
   int runs = 1;  // seeds seed, seed + 1, ...
   double duration_s = 600.0;
-  std::string output_dir = "sim-out";
+  std::string output_dir = "out/sim";  // relative to the working directory
   Layout layout;
   double physics_dt_s = 0.01;      // dynamics / encoder / firmware cycle
   double odometry_period_s = 0.1;  // SIP cycle: odometry samples to the robots
