@@ -240,8 +240,11 @@ std::int64_t ScanInserter::fillSector(double ox, double oy, double lo_x, double 
   double y_max = std::max({oy, oy + radius * lo_y, oy + radius * hi_y});
   if (lo_x >= 0.0 && hi_x <= 0.0) y_max = oy + radius;  // cross(lo, up) >= 0, cross(up, hi) >= 0
   if (lo_x <= 0.0 && hi_x >= 0.0) y_min = oy - radius;  // the same for straight down
-  const int y_begin = std::max(0, static_cast<int>(std::floor(y_min)));
-  const int y_end = std::min(height - 1, static_cast<int>(std::floor(y_max)));
+  // Clamped as doubles before converting: a wild pose may put the laser far outside.
+  const double y_first = std::max(0.0, std::floor(y_min));
+  const double y_last = std::min(height - 1.0, std::floor(y_max));
+  if (!(y_first <= y_last)) return 0;
+  const int y_begin = static_cast<int>(y_first), y_end = static_cast<int>(y_last);
   std::int64_t filled = 0;
   double l0 = 0.0, u0 = 0.0;
   bool ok0 = y_begin <= y_end && interval(y_begin, &l0, &u0);
@@ -254,8 +257,8 @@ std::int64_t ScanInserter::fillSector(double ox, double oy, double lo_x, double 
     l0 = l1;
     u0 = u1;
     if (!row_ok || !(l < u) || u < 1.0 || l > width) continue;
-    const int x_begin = std::max(0, static_cast<int>(std::ceil(l)));
-    const int x_end = std::min(width - 1, static_cast<int>(std::floor(u)) - 1);
+    const int x_begin = static_cast<int>(std::max(0.0, std::ceil(l)));
+    const int x_end = static_cast<int>(std::min(width - 1.0, std::floor(u) - 1.0));
     if (x_begin > x_end) continue;
     std::memset(marks_.data() + static_cast<std::int64_t>(cy) * width + x_begin, 1,
                 static_cast<std::size_t>(x_end - x_begin + 1));

@@ -387,6 +387,12 @@ TEST(ScanInserterTest, NonFinitePoseIsRefused) {
   EXPECT_EQ(inserter.rejectedScans(), 1u);
   EXPECT_TRUE(inserter.dirtyWindow().empty());
   for (std::int64_t i = 0; i < g.cellCount(); ++i) ASSERT_EQ(grid.logOdds(i), 0);
+  // A pose far outside the grid and absurd ranges are traced (clipped), never a crash.
+  Scan wild = makeScan(181, -M_PI / 2, M_PI / 180, 1e38);
+  for (int i = 0; i < 181; ++i) wild.ranges_m[i] = 1e37f;
+  inserter.insert(Pose2{1e12, -1e12, 0.3}, wild, &grid, nullptr);
+  inserter.insert(Pose2{0.5, 0.5, 0.3}, wild, &grid, nullptr);
+  EXPECT_FALSE(inserter.dirtyWindow().empty());
   // Out-of-range beam counts are clamped, never read past the arrays.
   scan.beam_count = 100000;
   inserter.insert(Pose2{0.5, 0.5, 0.0}, scan, &grid, nullptr);
