@@ -178,13 +178,13 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
   double sum_e2 = 0.0;
   const double inv_robust = 1.0 / options_.robust_scale_m;
   // Linearised point-to-line normal equations at the current estimate.
-  const auto accumulate = [&](double max_d) {
+  const auto accumulate = [&](double max_d, int stride) {
     const double c = std::cos(th), s = std::sin(th);
     H.setZero();
     g.setZero();
     matched = 0;
     sum_e2 = 0.0;
-    for (int k = 0; k < query.count; k += options_.query_stride) {
+    for (int k = 0; k < query.count; k += stride) {
       const std::size_t ks = static_cast<std::size_t>(k);
       const double qx = query.x_m[ks], qy = query.y_m[ks];
       const double rx = c * qx - s * qy, ry = s * qx + c * qy;  // rotated query point
@@ -209,7 +209,8 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
   double max_d = options_.initial_correspondence_distance_m;
   const double final_d = options_.final_correspondence_distance_m;
   for (int it = 0; it < options_.max_iterations; ++it) {
-    accumulate(max_d);
+    // Coarse iterations (gate still shrinking) use every other query point.
+    accumulate(max_d, max_d > final_d ? 2 * options_.query_stride : options_.query_stride);
     result.iterations = it + 1;
     if (matched < 3) break;
     Eigen::Matrix3d A = H;
@@ -221,9 +222,9 @@ IcpResult PointToLineIcp::match(const OrientedPoints& query, const Pose2& guess)
     th = normalizeAngle(th + step[2]);
     const bool small = step.head<2>().norm() < 1e-4 && std::abs(step[2]) < 1e-4;
     if (small && max_d <= final_d) break;
-    max_d = std::max(final_d, max_d * 0.7);
+    max_d = std::max(final_d, max_d * 0.5);
   }
-  accumulate(final_d);
+  accumulate(final_d, options_.query_stride);
   result.T_reference_query = {tx, ty, th};
   result.correspondences = matched;
   const int queries = (query.count + options_.query_stride - 1) / options_.query_stride;

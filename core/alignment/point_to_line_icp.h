@@ -32,7 +32,7 @@ struct OrientedPoints {
 
 struct IcpOptions {
   int max_iterations = 20;
-  // Correspondence gate, shrinking by 0.7 per iteration from the first to the last value
+  // Correspondence gate, halving every iteration from the first to the last value
   // (metres); iterations stop when the step is below 0.1 mm / 0.1 mrad at the final gate.
   double initial_correspondence_distance_m = 0.30;
   double final_correspondence_distance_m = 0.10;
