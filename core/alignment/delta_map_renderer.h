@@ -11,6 +11,7 @@
 
 namespace deltamap::core {
 
+// Range limit, ray tracing and log-odds model of the rendered Δ-map.
 struct DeltaMapRendererOptions {
   // Returns farther than this are not rendered as hits; like beams without a return they are
   // traced as free up to insertion.max_free_range_m. A Δ-map is local, and far endpoints

@@ -30,6 +30,7 @@ struct OrientedPoints {
                 double neighbour_distance_m);
 };
 
+// Correspondence gates, robust weighting and the match-quality gate of pairwise ICP.
 struct IcpOptions {
   int max_iterations = 20;
   // Correspondence gate, halving every iteration from the first to the last value

@@ -51,6 +51,7 @@ class RelativePoseCostFunctor {
 ceres::CostFunction* createRelativePoseCostFunction(const Pose2& measurement,
                                                     const Eigen::Matrix3d& sqrt_information);
 
+// Capacity, edge selection, edge noise, robust loss and gauge of the scan graph.
 struct ScanGraphAlignerOptions {
   int capacity = 200;   // nodes reserved at construction
   Pose2 T_robot_laser;  // laser mounting pose

@@ -105,6 +105,7 @@ ceres::CostFunction* createOccupiedSpaceCostFunction(const LikelihoodField& fiel
 ceres::CostFunction* createPosePriorCostFunction(const Pose2& prior, double translation_weight,
                                                  double rotation_weight);
 
+// Weights and limits of the scan-to-map least-squares problem.
 struct CeresScanMatcherOptions {
   double occupied_space_weight = 10.0;  // per metre of distance, all endpoints (divided by √n)
   double translation_weight = 1.0;      // regulariser toward the prior, per metre
@@ -122,7 +123,7 @@ struct ScanMatchResult {
   Pose2 T_map_robot;                                         // corrected pose
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // of (x, y, θ), m² / rad²
   double mean_likelihood = 0.0;  // mean exp(-d²/2σ²) of the endpoints, in [0, 1]
-  double near_fraction = 0.0;    // fraction of endpoints within near_distance_m of a hit
+  double near_fraction = 0.0;    // fraction within near_distance_m of an occupied cell
   int point_count = 0;
   int iterations = 0;
   double initial_cost = 0.0;

@@ -11,6 +11,7 @@
 
 namespace deltamap::core {
 
+// Parameters of the likelihood field (distance truncation and likelihood width).
 struct LikelihoodFieldOptions {
   // Width of the Gaussian that turns distance into likelihood: p = exp(-d² / (2 σ²)).
   double sigma_m = 0.10;

@@ -10,6 +10,7 @@
 
 namespace deltamap::core {
 
+// Sensor mounting, matching and lost / recovered thresholds of the pose tracker.
 struct PoseTrackerOptions {
   Pose2 T_robot_laser;  // laser mounting pose on the robot
   int beam_stride = 3;  // use every n-th beam for matching (361 beams → 121)
@@ -25,6 +26,7 @@ struct PoseTrackerOptions {
   Status validate() const;
 };
 
+// Whether the tracker has a pose and trusts it.
 enum class TrackingState { kUninitialized, kTracking, kLost };
 
 // Name of a tracking state ("uninitialized", "tracking", "lost").
