@@ -163,9 +163,18 @@ bool DiffDrive::advance(double dt_s, const CollisionChecker* collisions) {
   const double nx = y[0], ny = y[1];
   t_s_ = t_out;
   if (collisions != nullptr && collisions->collides(nx, ny)) {
-    // Stop against the obstacle: pose unchanged, wheels at rest; the integrator restarts.
-    state_.v_left_mps = 0.0;
-    state_.v_right_mps = 0.0;
+    // Stop against the obstacle: the translation is refused, the turn is kept (a disk robot
+    // can always turn in place, and must, to get away): the wheels keep their differential
+    // part (turn rate), lose their common part (forward speed), and rolled only the turn's arc.
+    // The integrator restarts from there.
+    const double new_theta = core::normalizeAngle(y[2]);
+    const double dtheta = core::normalizeAngle(new_theta - state_.pose.theta_rad);
+    state_.pose.theta_rad = new_theta;
+    state_.s_left_m -= 0.5 * dtheta * options_.wheel_base_m;
+    state_.s_right_m += 0.5 * dtheta * options_.wheel_base_m;
+    const double spin = 0.5 * (y[4] - y[3]);
+    state_.v_left_mps = -spin;
+    state_.v_right_mps = spin;
     stalled_ = true;
     needs_reinit_ = true;
     return true;

@@ -49,8 +49,9 @@ class DiffDrive {
 
   // Sets the commanded forward speed and turn rate (converted to wheel speeds and clipped).
   void command(double v_mps, double w_radps);
-  // Integrates dt_s seconds. If collisions reports the new pose as colliding the robot stays where
-  // it was, its wheels stop and stalled() becomes true until a step succeeds again. Returns false
+  // Integrates dt_s seconds. If collisions reports the new position as colliding the robot keeps
+  // its position (only the heading change is applied: a disk can always turn in place), its
+  // wheels stop and stalled() becomes true until a step succeeds again. Returns false
   // if CVODE failed (the state is then left unchanged and the failure counted).
   bool advance(double dt_s, const CollisionChecker* collisions);
   // Overwrites the state (tests, teleport) and re-initialises the integrator.

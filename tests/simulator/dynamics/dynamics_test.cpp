@@ -158,6 +158,18 @@ TEST(DiffDriveTest, CollisionStopsTheRobotAndRaisesStall) {
   EXPECT_LT(drive.state().pose.x_m, 0.7);
 }
 
+TEST(DiffDriveTest, BlockedRobotCanStillTurnAway) {
+  DiffDrive drive(DiffDriveOptions{}, {0.74, 0.0, 0.0});  // 1 cm from the wall at x = 1
+  WallAtX wall(1.0);
+  drive.command(0.2, 1.0);  // forward into the wall while turning left
+  for (int k = 0; k < 50; ++k) ASSERT_TRUE(drive.advance(0.01, &wall));
+  EXPECT_TRUE(drive.stalled());
+  EXPECT_NEAR(drive.state().pose.x_m, 0.74, 0.011);
+  EXPECT_GT(drive.state().pose.theta_rad, 0.05);  // the turn went through
+  // The wheels rolled the turn's arc in opposite directions.
+  EXPECT_LT(drive.state().s_left_m, drive.state().s_right_m);
+}
+
 TEST(DiffDriveTest, ReinitialisesOnlyOnDiscontinuities) {
   DiffDrive drive(DiffDriveOptions{}, {});
   drive.command(0.3, 0.1);
