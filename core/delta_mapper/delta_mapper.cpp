@@ -142,7 +142,7 @@ ScanOutcome DeltaMapper::onScan(const Scan& scan) {
     if (phase_ == DeltaMapperPhase::kTracking) phase_ = DeltaMapperPhase::kCollecting;
     if (phase_ == DeltaMapperPhase::kCollecting || phase_ == DeltaMapperPhase::kJobRunning) {
       // While a job runs, the (now empty) store already collects the next episode.
-      if (store_.offer(estimate.T_map_robot, T_odom_robot, scan)) {
+      if (store_.offer(estimate.T_map_robot, T_odom_robot, scan, &detector_.beamVerdicts())) {
         out.stored = true;
         ++counters_.stored_scans;
       }

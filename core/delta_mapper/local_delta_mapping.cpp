@@ -5,6 +5,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "core/grid/ray_tracer.h"
 #include "core/merge/delta_merge.h"
 
 namespace deltamap::core {
@@ -90,6 +91,12 @@ Status LocalDeltaMappingOptions::validate() const {
     return invalidArgument("local_delta_mapping.search_angle_rad must be in [0, pi]");
   }
   if (min_scans < 1) return invalidArgument("local_delta_mapping.min_scans must be >= 1");
+  if (!(max_pose_deviation_m > 0.0) || !(max_pose_deviation_rad > 0.0)) {
+    return invalidArgument("local_delta_mapping.max_pose_deviation_* must be > 0");
+  }
+  if (!std::isfinite(change_support_radius_m) || change_support_radius_m < 0.0) {
+    return invalidArgument("local_delta_mapping.change_support_radius_m must be >= 0");
+  }
   if (surface_tolerance_cells < 0 || surface_tolerance_cells > 5) {
     return invalidArgument("local_delta_mapping.surface_tolerance_cells must be in [0, 5]");
   }
@@ -109,6 +116,8 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
       renderer_(geometry, options.renderer),
       aligner_(options.aligner) {
   tracked_.reserve(static_cast<std::size_t>(capacity));
+  support_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  verdicts_.resize(static_cast<std::size_t>(capacity) * kMaxBeams);
   aligned_.reserve(static_cast<std::size_t>(capacity));
   snapshot_tri_.geometry = geometry;
   snapshot_tri_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
@@ -131,6 +140,8 @@ Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& m
     const StoredScan& e = store.at(i);
     if (auto s = graph_.addScan(e.T_map_robot, e.T_odom_robot, e.scan); !s.isOk()) return s;
     tracked_.push_back(e.T_map_robot);
+    std::copy(e.verdicts.begin(), e.verdicts.end(),
+              verdicts_.begin() + static_cast<std::ptrdiff_t>(i) * kMaxBeams);
   }
   count_ = store.size();
   std::memcpy(snapshot_.mutableData().data(), map.data().data(),
@@ -153,7 +164,18 @@ Status LocalDeltaMappingJob::run() {
     reason_ = "scan graph alignment failed: " + s.message();
     return Status::ok();
   }
-  for (int i = 0; i < count_; ++i) aligned_.push_back(graph_.alignedPose(i));
+  for (int i = 0; i < count_; ++i) {
+    aligned_.push_back(graph_.alignedPose(i));
+    const Pose2 d = tracked_[static_cast<std::size_t>(i)].between(aligned_.back());
+    if (std::hypot(d.x_m, d.y_m) > options_.max_pose_deviation_m ||
+        std::abs(d.theta_rad) > options_.max_pose_deviation_rad) {
+      std::ostringstream s;
+      s << "scan graph disagrees with localisation at scan " << i << " by "
+        << std::hypot(d.x_m, d.y_m) << " m / " << d.theta_rad << " rad";
+      reason_ = s.str();
+      return Status::ok();
+    }
+  }
   renderer_.render(graph_);
   const CellWindow w = renderer_.window();
   if (w.empty() || renderer_.observedCellCount() == 0) {
@@ -174,6 +196,8 @@ Status LocalDeltaMappingJob::run() {
     reason_ = "Δ-map crop: " + crop.status().message();
     return Status::ok();
   }
+  crop_x0_ = x0;
+  crop_y0_ = y0;
   delta_.geometry = *crop;
   delta_.cells.resize(static_cast<std::size_t>(crop->cellCount()));
   for (int cy = y0; cy < y1; ++cy) {
@@ -197,10 +221,85 @@ Status LocalDeltaMappingJob::run() {
   accepted_ = alignment_.accepted;
   reason_ = alignment_.reason;
   if (accepted_) {
+    applyChangeSupport();
     suppressed_cells_ = suppressSurfaceJitter(snapshot_tri_, alignment_.transform(),
                                               options_.surface_tolerance_cells, &delta_);
   }
   return Status::ok();
+}
+
+void LocalDeltaMappingJob::applyChangeSupport() {
+  unsupported_cells_ = 0;
+  if (options_.change_support_radius_m <= 0.0) return;
+  const GridGeometry& g = delta_.geometry;
+  support_.assign(static_cast<std::size_t>(g.cellCount()), 0);
+  const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
+  auto mark = [&](int cx, int cy) {
+    if (cx >= 0 && cy >= 0 && cx < g.width() && cy < g.height()) {
+      support_[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+    }
+  };
+  for (int i = 0; i < count_; ++i) {
+    const Scan& scan = graph_.scan(i);
+    const Pose2 laser = aligned_[static_cast<std::size_t>(i)].compose(T_robot_laser_);
+    const std::uint8_t* verdict = &verdicts_[static_cast<std::size_t>(i) * kMaxBeams];
+    for (int b = 0; b < scan.beam_count; ++b) {
+      if (verdict[b] == 0) continue;
+      const double range = scan.hasReturn(b) ? scan.ranges_m[b] : scan.range_max_m;
+      double ex, ey;
+      laser.transformPoint(range * std::cos(scan.angle(b)), range * std::sin(scan.angle(b)), &ex,
+                           &ey);
+      if (scan.hasReturn(b)) {
+        const CellIndex c = g.worldToCell(ex, ey);
+        mark(c.cx, c.cy);  // a new surface
+      }
+      // Map surfaces the beam passed through: something left there.
+      traverseRay(g, laser.x_m, laser.y_m, ex, ey, [&](int cx, int cy) {
+        const CellIndex full{cx + crop_x0_, cy + crop_y0_};
+        if (geometry_.contains(full) &&
+            snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc) {
+          mark(cx, cy);
+        }
+        return true;
+      });
+    }
+  }
+  // Grow the supported cells by the radius (a square Chebyshev neighbourhood, separable).
+  const int r =
+      std::max(1, static_cast<int>(std::lround(options_.change_support_radius_m / g.resolution())));
+  std::vector<std::uint8_t>& tmp = delta_full_.cells;  // scratch, reserved at construction
+  tmp.assign(support_.size(), 0);
+  for (int cy = 0; cy < g.height(); ++cy) {
+    int last = -1000000;
+    for (int cx = 0; cx < g.width(); ++cx) {
+      if (support_[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cx;
+      if (cx - last <= r) tmp[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+    }
+    last = 1000000;
+    for (int cx = g.width() - 1; cx >= 0; --cx) {
+      if (support_[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cx;
+      if (last - cx <= r) tmp[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+    }
+  }
+  for (int cx = 0; cx < g.width(); ++cx) {
+    int last = -1000000;
+    for (int cy = 0; cy < g.height(); ++cy) {
+      if (tmp[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cy;
+      support_[static_cast<std::size_t>(g.linear({cx, cy}))] = (cy - last <= r) ? 1 : 0;
+    }
+    last = 1000000;
+    for (int cy = g.height() - 1; cy >= 0; --cy) {
+      if (tmp[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cy;
+      if (last - cy <= r) support_[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+    }
+  }
+  const auto kUnknown = static_cast<std::uint8_t>(CellState::kUnknown);
+  for (std::size_t k = 0; k < delta_.cells.size(); ++k) {
+    if (!support_[k] && delta_.cells[k] != kUnknown) {
+      delta_.cells[k] = kUnknown;
+      ++unsupported_cells_;
+    }
+  }
 }
 
 Status LocalDeltaMappingJob::mergeInto(OccupancyGrid* map, TimeMap* time_map,

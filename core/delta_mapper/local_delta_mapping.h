@@ -15,13 +15,38 @@
 
 namespace deltamap::core {
 
+// The aligner gate for Δ-maps: a Δ-map disagrees with the old map wherever the environment
+// changed, so its acceptance index is lower than a whole-map merge's; the search is local
+// (bounded by the pose prior), and the wall-agreement gate still refuses a wrong overlay.
+inline MapAlignerOptions deltaMappingAlignerOptions() {
+  MapAlignerOptions o;
+  o.min_acceptance = 0.6;
+  return o;
+}
+
+// The scan graph for a Δ-map: every node softly anchored to the tracker's estimate (the robot
+// is in position tracking, paper §2, so the Δ-map must land in the map frame), with scan
+// matches refining the relative poses. A fixed first node alone lets the chain slide along
+// corridors, where scan matching is degenerate.
+inline ScanGraphAlignerOptions deltaMappingGraphOptions() {
+  ScanGraphAlignerOptions o;
+  o.fix_first_node = false;
+  o.anchor_sigma_m = 0.05;
+  o.anchor_sigma_rad = 0.02;
+  return o;
+}
+
 struct LocalDeltaMappingOptions {
-  ScanGraphAlignerOptions graph;
+  ScanGraphAlignerOptions graph = deltaMappingGraphOptions();
   DeltaMapRendererOptions renderer;
-  MapAlignerOptions aligner;
+  MapAlignerOptions aligner = deltaMappingAlignerOptions();
   // Local map alignment around the graph's estimate (the Δ-map comes with a pose prior).
   double search_radius_m = 0.30;
   double search_angle_rad = 0.05;
+  // Refuse the episode when an aligned pose strays this far from the tracker's estimate of the
+  // same scan: the graph then found a wrong solution (e.g. slid along a corridor).
+  double max_pose_deviation_m = 0.30;
+  double max_pose_deviation_rad = 0.10;
   // Fewer stored scans than this: the episode is dropped (not enough to map a change).
   int min_scans = 3;
   // Beyond the paper: a Δ-map cell that disagrees with the map only by where a surface falls
@@ -29,6 +54,12 @@ struct LocalDeltaMappingOptions {
   // out of the merge; 0 replaces every observed cell as the paper does. See
   // suppressSurfaceJitter().
   int surface_tolerance_cells = 1;
+  // Beyond the paper: the merge writes only Δ-map cells within this distance of where the
+  // change detector saw the scans disagree with the map (the endpoints of disagreeing beams,
+  // and the map's occupied cells those beams passed through), so the Δ-map carries "only the
+  // persistent variations" (paper, abstract) and re-observed static cells — grazing rays, a
+  // few cm of pose error — cannot erode the map. 0 writes every observed cell as the paper does.
+  double change_support_radius_m = 0.35;
   Status validate() const;
 };
 
@@ -66,6 +97,8 @@ class LocalDeltaMappingJob {
   int scanCount() const { return count_; }
   // Δ-map cells left out of the merge by suppressSurfaceJitter().
   std::int64_t suppressedCells() const { return suppressed_cells_; }
+  // Known Δ-map cells left out because no disagreeing beam supported a change there.
+  std::int64_t unsupportedCells() const { return unsupported_cells_; }
   // Aligned poses (map frame) of the stored scans, oldest first.
   const std::vector<Pose2>& alignedPoses() const { return aligned_; }
   // Poses of the stored scans as the tracker had them.
@@ -88,8 +121,14 @@ class LocalDeltaMappingJob {
   AlignmentResult alignment_;
   int count_ = 0;
   std::int64_t suppressed_cells_ = 0;
+  std::int64_t unsupported_cells_ = 0;
+  int crop_x0_ = 0, crop_y0_ = 0;
+  std::vector<std::uint8_t> support_;   // per cell of delta_: 1 where a change is supported
+  std::vector<std::uint8_t> verdicts_;  // per stored scan and beam
   bool accepted_ = false;
   std::string reason_;
+
+  void applyChangeSupport();
 };
 
 }  // namespace deltamap::core

@@ -24,6 +24,10 @@ Status ChangeDetectorOptions::validate() const {
     return invalidArgument("change_detector needs 0 <= q_off < q_on <= 1");
   }
   if (min_compared_beams < 1) return invalidArgument("change_detector.min_compared_beams >= 1");
+  if (!std::isfinite(max_incidence_rad) || max_incidence_rad <= 0.0 ||
+      max_incidence_rad >= 1.5708) {
+    return invalidArgument("change_detector.max_incidence_rad must be in (0, pi/2)");
+  }
   return Status::ok();
 }
 
@@ -45,12 +49,27 @@ bool ChangeDetector::update(const OccupancyGrid& map, const Pose2& T_world_laser
     return changing_;
   }
   const double max_range = std::min(options_.max_compare_range_m, scan.range_max_m);
+  // Expected ranges first (the grazing test needs the neighbours').
+  for (int i = 0; i < scan.beam_count; ++i) {
+    const double angle = T_world_laser.theta_rad + scan.angle(i);
+    const RayCastResult r = castRay(map, T_world_laser.x_m, T_world_laser.y_m, angle, max_range);
+    expected_m_[i] = static_cast<float>(r.range_m);
+    expected_state_[i] = !r.all_known ? 0 : (r.hit ? 1 : 2);
+  }
+  const double tan_max_incidence = std::tan(options_.max_incidence_rad);
   for (int i = 0; i < scan.beam_count; ++i) {
     if (scan.flags[i] & (kBeamInvalid | kBeamDazzle)) continue;  // no information
-    const double angle = T_world_laser.theta_rad + scan.angle(i);
-    const RayCastResult expected =
-        castRay(map, T_world_laser.x_m, T_world_laser.y_m, angle, max_range);
-    if (!expected.all_known) continue;  // expected range unknown: not compared
+    if (expected_state_[i] == 0) continue;  // expected range unknown: not compared
+    RayCastResult expected;
+    expected.hit = expected_state_[i] == 1;
+    expected.range_m = expected_m_[i];
+    if (expected.hit && i > 0 && i + 1 < scan.beam_count && expected_state_[i - 1] == 1 &&
+        expected_state_[i + 1] == 1) {
+      // tan(incidence) = |dr/dθ| / r on a straight surface.
+      const double slope = std::abs(double(expected_m_[i + 1]) - double(expected_m_[i - 1])) /
+                           (2.0 * std::abs(scan.angle_increment_rad) * expected.range_m);
+      if (slope > tan_max_incidence) continue;
+    }
     const bool measured_return = scan.hasReturn(i);
     const double measured = measured_return ? scan.ranges_m[i] : scan.range_max_m;
     ++last_.compared;

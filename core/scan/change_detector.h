@@ -24,6 +24,10 @@ struct ChangeDetectorOptions {
   // Hysteresis: changing when Q >= q_on, settled again when Q <= q_off.
   double q_on = 0.035;
   double q_off = 0.015;
+  // Beams that graze a map surface (incidence beyond this angle from its normal, estimated from
+  // the expected ranges of the neighbouring beams) are not compared: a few cm of pose error
+  // moves their hit point by metres.
+  double max_incidence_rad = 1.22;  // 70°
   // Fewer compared beams than this: the scan says nothing (Q is not updated).
   int min_compared_beams = 20;
   Status validate() const;
@@ -62,6 +66,8 @@ class ChangeDetector {
   bool changing_ = false;
   ScanDiscrepancy last_;
   std::array<std::uint8_t, kMaxBeams> raw_{};
+  std::array<float, kMaxBeams> expected_m_{};
+  std::array<std::uint8_t, kMaxBeams> expected_state_{};  // 0 unknown, 1 hit, 2 free to max
   std::array<std::uint8_t, kMaxBeams> verdicts_{};
 };
 

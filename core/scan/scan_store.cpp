@@ -20,7 +20,8 @@ Status ScanStoreOptions::validate() const {
 ScanStore::ScanStore(const ScanStoreOptions& options)
     : options_(options), entries_(static_cast<std::size_t>(options.capacity)) {}
 
-bool ScanStore::offer(const Pose2& T_map_robot, const Pose2& T_odom_robot, const Scan& scan) {
+bool ScanStore::offer(const Pose2& T_map_robot, const Pose2& T_odom_robot, const Scan& scan,
+                      const std::array<std::uint8_t, kMaxBeams>* verdicts) {
   if (!T_map_robot.isFinite() || !T_odom_robot.isFinite()) return false;
   if (size_ > 0) {
     const Pose2 delta = at(size_ - 1).T_odom_robot.between(T_odom_robot);
@@ -36,6 +37,11 @@ bool ScanStore::offer(const Pose2& T_map_robot, const Pose2& T_odom_robot, const
   e.T_map_robot = T_map_robot;
   e.T_odom_robot = T_odom_robot;
   e.scan = scan;
+  if (verdicts != nullptr) {
+    e.verdicts = *verdicts;
+  } else {
+    e.verdicts.fill(0);
+  }
   ++size_;
   return true;
 }

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -15,6 +16,8 @@ struct StoredScan {
   Pose2 T_map_robot;   // pose estimate in the map frame when the scan was taken
   Pose2 T_odom_robot;  // wheel odometry at the same time
   Scan scan;
+  // Per beam, the change detector's verdict (0 agrees, 1 shorter, 2 longer than the map).
+  std::array<std::uint8_t, kMaxBeams> verdicts{};
 };
 
 struct ScanStoreOptions {
@@ -37,7 +40,9 @@ class ScanStore {
 
   // Offers a scan; returns true when it was stored (false: gated out by the motion gate).
   // Never allocates.
-  bool offer(const Pose2& T_map_robot, const Pose2& T_odom_robot, const Scan& scan);
+  // verdicts (may be null): the change detector's per-beam verdicts for this scan.
+  bool offer(const Pose2& T_map_robot, const Pose2& T_odom_robot, const Scan& scan,
+             const std::array<std::uint8_t, kMaxBeams>* verdicts = nullptr);
   void clear();
 
   int size() const { return size_; }

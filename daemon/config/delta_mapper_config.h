@@ -53,6 +53,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("q_on", &o->change.q_on, 0.0, 1.0);
     s.value("q_off", &o->change.q_off, 0.0, 1.0);
     s.value("min_compared_beams", &o->change.min_compared_beams, 1, 401);
+    s.value("max_incidence_rad", &o->change.max_incidence_rad, 0.01, 1.57);
   });
   v.section("scan_store", [&](auto& s) {
     s.value("capacity", &o->store.capacity, 4, 100000);
@@ -64,11 +65,15 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("search_angle_rad", &o->local.search_angle_rad, 0.0, 3.2);
     s.value("min_scans", &o->local.min_scans, 1, 100000);
     s.value("surface_tolerance_cells", &o->local.surface_tolerance_cells, 0, 5);
+    s.value("change_support_radius_m", &o->local.change_support_radius_m, 0.0, 10.0);
     s.value("min_acceptance", &o->local.aligner.min_acceptance, 0.0, 1.0);
     s.value("min_overlap_cells", &o->local.aligner.min_overlap_cells, 0, 1e12);
     s.value("graph_anchor_sigma_m", &o->local.graph.anchor_sigma_m, 1e-6, 100.0);
     s.value("graph_anchor_sigma_rad", &o->local.graph.anchor_sigma_rad, 1e-6, 10.0);
     s.value("graph_max_iterations", &o->local.graph.solver_max_iterations, 1, 10000);
+    s.value("graph_fix_first_node", &o->local.graph.fix_first_node);
+    s.value("max_pose_deviation_m", &o->local.max_pose_deviation_m, 1e-3, 100.0);
+    s.value("max_pose_deviation_rad", &o->local.max_pose_deviation_rad, 1e-3, 7.0);
   });
   v.value("tile_size_cells", &o->tile_size_cells, 4, 256);
   v.value("delta_mapping_enabled", &o->delta_mapping_enabled);

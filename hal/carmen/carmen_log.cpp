@@ -186,6 +186,37 @@ core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options
   return core::Status(core::StatusCode::kNotFound, "not a record we use");
 }
 
+std::string formatFlaserLine(const core::Scan& scan, const core::Pose2& laser_pose,
+                             const core::Pose2& robot_pose, double timestamp_s) {
+  std::ostringstream out;
+  out.precision(6);
+  out << std::fixed;
+  out << "FLASER " << scan.beam_count;
+  for (int i = 0; i < scan.beam_count; ++i) {
+    // CARMEN has no flags: a beam without a return is written at max range (traced free by
+    // readers), an invalid or dazzled one as 0 (read back as invalid, never traced).
+    double r = scan.range_max_m;
+    if (scan.flags[i] & (core::kBeamInvalid | core::kBeamDazzle))
+      r = 0.0;
+    else if (scan.hasReturn(i))
+      r = scan.ranges_m[i];
+    out << ' ' << r;
+  }
+  out << ' ' << laser_pose.x_m << ' ' << laser_pose.y_m << ' ' << laser_pose.theta_rad << ' '
+      << robot_pose.x_m << ' ' << robot_pose.y_m << ' ' << robot_pose.theta_rad << ' '
+      << timestamp_s << " deltamap " << timestamp_s;
+  return out.str();
+}
+
+std::string formatOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
+                           double timestamp_s) {
+  std::ostringstream out;
+  out.precision(6);
+  out << std::fixed << "ODOM " << pose.x_m << ' ' << pose.y_m << ' ' << pose.theta_rad << ' '
+      << tv_mps << ' ' << rv_radps << " 0 " << timestamp_s << " deltamap " << timestamp_s;
+  return out.str();
+}
+
 core::Result<std::unique_ptr<CarmenLogReader>> CarmenLogReader::open(const std::string& path,
                                                                      const CarmenOptions& options) {
   if (auto s = options.validate(); !s.isOk()) return s;

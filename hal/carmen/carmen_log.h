@@ -41,6 +41,15 @@ struct CarmenRecord {
 core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options,
                              CarmenRecord* record);
 
+// Formats an old-style FLASER line: beams without a return are written as range_max_m (as
+// CARMEN does), invalid or dazzled beams as 0 (parsed back as invalid). The scan must span 180°
+// as FLASER assumes.
+std::string formatFlaserLine(const core::Scan& scan, const core::Pose2& laser_pose,
+                             const core::Pose2& robot_pose, double timestamp_s);
+// Formats an ODOM line.
+std::string formatOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
+                           double timestamp_s);
+
 // Reads a CARMEN log (plain or gzip-compressed) record by record. Errors name file and line.
 class CarmenLogReader {
  public:

@@ -154,7 +154,6 @@ TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
     max_error = std::max(max_error, e);
     mean_error += e / errors_.size();
   }
-  if (getenv("DM_DEBUG")) printf("tracking error mean %.3f max %.3f\n", mean_error, max_error);
   EXPECT_LT(mean_error, 0.05);
   ASSERT_GE(mapper.counters().jobs_started, 1u);
   ASSERT_GE(jobs, 1) << "last job: " << last_reason_;
@@ -179,8 +178,6 @@ TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
       const double x = (cx + 0.5) * kRes, y = (cy + 0.5) * kRes;
       if (x < 8.9 || x > 11.1 || y < 10.5 || y > 12.7) {
         ++changed_far;
-        if (getenv("DM_DEBUG"))
-          printf("far %.2f %.2f %d->%d\n", x, y, int(m0.state(i)), int(mapper.map().state(i)));
       }
     }
   }

@@ -145,3 +145,40 @@ TEST(CarmenLogTest, ReadsTheRealIntelLog) {
 
 }  // namespace
 }  // namespace deltamap::hal
+
+namespace deltamap::hal {
+namespace {
+
+TEST(CarmenLogTest, FormattedLinesParseBack) {
+  core::Scan scan;
+  scan.beam_count = 181;
+  scan.angle_min_rad = -M_PI / 2;
+  scan.angle_increment_rad = M_PI / 180;
+  scan.range_max_m = 8.0;
+  for (int i = 0; i < 181; ++i) {
+    scan.ranges_m[i] = 1.0f + 0.01f * i;
+    scan.flags[i] = (i % 17 == 0) ? core::kBeamOverflow : core::kBeamOk;
+    if (i % 23 == 0) scan.flags[i] = core::kBeamInvalid;
+  }
+  CarmenOptions o;
+  o.range_max_m = 8.0;
+  CarmenRecord r;
+  const std::string line = formatFlaserLine(scan, {1, 2, 0.5}, {1.1, 2.1, 0.4}, 7.25);
+  ASSERT_TRUE(parseCarmenLine(line, o, &r).isOk()) << line.substr(0, 80);
+  ASSERT_EQ(r.scan.beam_count, 181);
+  for (int i = 0; i < 181; ++i) {
+    EXPECT_EQ(r.scan.hasReturn(i), scan.hasReturn(i)) << i;
+    EXPECT_EQ(r.scan.flags[i] == core::kBeamInvalid, scan.flags[i] == core::kBeamInvalid) << i;
+    if (scan.hasReturn(i)) {
+      EXPECT_NEAR(r.scan.ranges_m[i], scan.ranges_m[i], 1e-5);
+    }
+  }
+  EXPECT_NEAR(r.laser_pose.theta_rad, 0.5, 1e-6);
+  EXPECT_NEAR(r.timestamp_s, 7.25, 1e-6);
+  ASSERT_TRUE(parseCarmenLine(formatOdomLine({3, 4, -0.5}, 0.3, 0.1, 9.5), o, &r).isOk());
+  EXPECT_NEAR(r.robot_pose.x_m, 3.0, 1e-6);
+  EXPECT_NEAR(r.tv_mps, 0.3, 1e-6);
+}
+
+}  // namespace
+}  // namespace deltamap::hal
