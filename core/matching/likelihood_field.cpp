@@ -86,8 +86,11 @@ Status LikelihoodField::update(const OccupancyGrid& map, const CellWindow& chang
     last_updated_ = CellWindow{0, 0, 0, 0};
     return Status::ok();
   }
-  const CellWindow target = clip({changed.x0 - reach_cells_, changed.y0 - reach_cells_,
-                                  changed.x1 + reach_cells_, changed.y1 + reach_cells_});
+  // A changed cell can change whether its 8 neighbours are surface cells (one cell further),
+  // and a surface cell reaches reach_cells_ further.
+  const int grow = reach_cells_ + 1;
+  const CellWindow target =
+      clip({changed.x0 - grow, changed.y0 - grow, changed.x1 + grow, changed.y1 + grow});
   last_updated_ = target;
   if (target.empty()) return Status::ok();
   const CellWindow source = clip({target.x0 - reach_cells_, target.y0 - reach_cells_,
@@ -110,12 +113,11 @@ Status LikelihoodField::update(const OccupancyGrid& map, const CellWindow& chang
 
 void LikelihoodField::distanceTransform(const OccupancyGrid& map, const CellWindow& window) {
   const int w = window.width(), h = window.height();
-  // Initialise: 0 on occupied cells, "infinity" elsewhere; then columns, then rows.
+  // Initialise: 0 on surface cells, "infinity" elsewhere; then columns, then rows.
   for (int y = 0; y < h; ++y) {
     double* row = &dist2_[static_cast<std::size_t>(y) * w];
-    const std::int64_t base = geometry_.linear({window.x0, window.y0 + y});
     for (int x = 0; x < w; ++x) {
-      row[x] = map.state(base + x) == CellState::kOccupied ? 0.0 : kNoFeature;
+      row[x] = isSurface(map, window.x0 + x, window.y0 + y) ? 0.0 : kNoFeature;
     }
   }
   for (int x = 0; x < w; ++x) {
@@ -129,6 +131,22 @@ void LikelihoodField::distanceTransform(const OccupancyGrid& map, const CellWind
     transform1d(w);
     std::copy(line_out_.begin(), line_out_.begin() + w, row);
   }
+}
+
+bool LikelihoodField::isSurface(const OccupancyGrid& map, int cx, int cy) const {
+  const int width = geometry_.width(), height = geometry_.height();
+  const std::int64_t i = geometry_.linear({cx, cy});
+  if (map.state(i) != CellState::kOccupied) return false;
+  // Cells on the grid's border count as surface (what lies beyond is unknown).
+  if (cx == 0 || cy == 0 || cx == width - 1 || cy == height - 1) return true;
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if ((dx != 0 || dy != 0) && map.state(i + dy * width + dx) != CellState::kOccupied) {
+        return true;
+      }
+    }
+  }
+  return false;
 }
 
 void LikelihoodField::transform1d(int n) {

@@ -23,8 +23,12 @@ struct LikelihoodFieldOptions {
 };
 
 // Smooth scan-matching target made from the exact Euclidean distance transform of the
-// occupied cells of a map (DESIGN.md "Pose tracking"): per cell the distance d from its centre
-// to the boundary of the nearest occupied cell (0 inside occupied cells), truncated at R, sampled
+// surface cells of a map (DESIGN.md "Pose tracking"): per cell the distance d from its centre
+// to the boundary of the nearest surface cell — an occupied cell with at least one
+// non-occupied 8-neighbour (or on the grid's border) — so d is 0 on surfaces and grows again
+// inside solid obstacles (an endpoint pushed into a solid rack costs as much as one in front
+// of it; with plain occupied cells it would cost nothing and bias the matcher toward solid
+// blocks). d is truncated at R, sampled
 // with bicubic interpolation. The endpoint likelihood is exp(-d² / 2σ²) (Thrun's likelihood
 // field); the matcher minimises d² itself, which is quadratic near the optimum.
 // All storage is reserved at construction; rebuild() and update() never allocate.
@@ -38,10 +42,11 @@ class LikelihoodField {
   LikelihoodField(const LikelihoodField&) = delete;
   LikelihoodField& operator=(const LikelihoodField&) = delete;
 
-  // Recomputes the whole field from the map's occupied cells (tri-state kOccupied).
+  // Recomputes the whole field from the map's surface cells (tri-state kOccupied).
   Status rebuild(const OccupancyGrid& map);
   // Recomputes only the cells whose truncated distance can depend on the changed window: the
-  // window grown by the truncation distance (reading map cells up to twice that far).
+  // window grown by one cell (surface status) plus the truncation distance (reading map cells
+  // up to twice that far).
   // Gives exactly what rebuild() would give. Refuses a map of another geometry.
   Status update(const OccupancyGrid& map, const CellWindow& changed);
 
@@ -80,7 +85,9 @@ class LikelihoodField {
            static_cast<std::size_t>(cx);
   }
   CellWindow clip(const CellWindow& w) const;
-  // Squared-distance transform (cells²) of the occupied cells of `source` over `window`,
+  // True for an occupied cell with a non-occupied 8-neighbour or on the grid's border.
+  bool isSurface(const OccupancyGrid& map, int cx, int cy) const;
+  // Squared-distance transform (cells²) of the surface cells of `source` over `window`,
   // written to dist2_ (window-local, row-major), Felzenszwalb & Huttenlocher (2012).
   void distanceTransform(const OccupancyGrid& map, const CellWindow& window);
   void transform1d(int n);

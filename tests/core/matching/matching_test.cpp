@@ -19,16 +19,44 @@ using testing::Box;
 
 // Shared (expensive to build) warehouse map and field.
 struct Warehouse {
+  explicit Warehouse(bool solid = false) : map(testing::rasterize(boxes, geometry, solid)) {
+    EXPECT_TRUE(field.rebuild(map).isOk());
+  }
   GridGeometry geometry = testing::warehouseGeometry();
   std::vector<Box> boxes = testing::warehouseBoxes();
-  OccupancyGrid map = testing::rasterize(boxes, geometry);
+  OccupancyGrid map;
   LikelihoodField field{geometry, LikelihoodFieldOptions()};
-  Warehouse() { EXPECT_TRUE(field.rebuild(map).isOk()); }
 };
 
 const Warehouse& warehouse() {
   static const Warehouse* w = new Warehouse();
   return *w;
+}
+
+// The same warehouse as ground truth / M0 maps have it: blocks occupied through and through.
+const Warehouse& solidWarehouse() {
+  static const Warehouse* w = new Warehouse(true);
+  return *w;
+}
+
+// Surface cells (occupied with a non-occupied 8-neighbour, or on the border), by brute force.
+std::vector<CellIndex> surfaceCells(const OccupancyGrid& map) {
+  const GridGeometry& g = map.geometry();
+  std::vector<CellIndex> out;
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      if (map.state(g.linear({cx, cy})) != CellState::kOccupied) continue;
+      bool surface = false;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const CellIndex n{cx + dx, cy + dy};
+          if (!g.contains(n) || map.state(g.linear(n)) != CellState::kOccupied) surface = true;
+        }
+      }
+      if (surface) out.push_back({cx, cy});
+    }
+  }
+  return out;
 }
 
 Scan scanAt(const std::vector<Box>& boxes, const Pose2& T_world_laser, std::mt19937* rng) {
@@ -60,22 +88,26 @@ TEST(LikelihoodFieldTest, MatchesBruteForceTruncatedDistance) {
   OccupancyGrid map(g, OccupancyGridOptions());
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> coin(0, 40);
-  std::vector<CellIndex> occupied;
   for (int cy = 0; cy < g.height(); ++cy) {
     for (int cx = 0; cx < g.width(); ++cx) {
-      const bool occ = coin(rng) == 0;
+      // Scattered cells, a solid 12 × 9 block and a solid block touching the border.
+      const bool block = (cx >= 8 && cx < 20 && cy >= 6 && cy < 15) || (cx >= 30 && cy >= 20);
+      const bool occ = block || coin(rng) == 0;
       map.setLogOdds(g.linear({cx, cy}), occ ? 500 : -500);
-      if (occ) occupied.push_back({cx, cy});
     }
   }
+  const std::vector<CellIndex> surface = surfaceCells(map);
   LikelihoodFieldOptions o;
   o.max_distance_m = 0.8;
   LikelihoodField field(g, o);
   ASSERT_TRUE(field.rebuild(map).isOk());
+  // Inside the solid block the distance grows again: cell (14, 10) is 4 cells from the nearest
+  // surface row (cy = 6), minus half a cell.
+  EXPECT_NEAR(field.cellDistance(14, 10), 0.35, 1e-12);
   for (int cy = 0; cy < g.height(); ++cy) {
     for (int cx = 0; cx < g.width(); ++cx) {
       double best = 1e9;
-      for (const CellIndex& c : occupied) {
+      for (const CellIndex& c : surface) {
         best = std::min(best, std::hypot(c.cx - cx, c.cy - cy) * g.resolution());
       }
       const double expected = std::min(std::max(best - 0.05, 0.0), 0.8);
@@ -84,8 +116,8 @@ TEST(LikelihoodFieldTest, MatchesBruteForceTruncatedDistance) {
   }
 }
 
-TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
-  const Warehouse& w = warehouse();
+// Applies two changes to a warehouse map incrementally and compares with a full rebuild.
+void checkIncrementalUpdate(const Warehouse& w) {
   OccupancyGrid map = w.map;
   LikelihoodField incremental(w.geometry, LikelihoodFieldOptions());
   ASSERT_TRUE(incremental.rebuild(map).isOk());
@@ -103,8 +135,9 @@ TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
   }
   ASSERT_TRUE(incremental.update(map, changed).isOk());
   ASSERT_TRUE(incremental.update(map, wall).isOk());
-  // The recomputed window is the changed one grown by the truncation distance.
-  const int reach = static_cast<int>(std::ceil(0.40 / 0.05 + 0.5));
+  // The recomputed window is the changed one grown by one cell (surface status of the
+  // neighbours) and the truncation distance.
+  const int reach = static_cast<int>(std::ceil(0.40 / 0.05 + 0.5)) + 1;
   EXPECT_EQ(incremental.lastUpdatedWindow().x0, wall.x0 - reach);
   EXPECT_EQ(incremental.lastUpdatedWindow().y1, wall.y1 + reach);
 
@@ -122,6 +155,41 @@ TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
     if (w.field.distances()[i] != full.distances()[i]) ++changed_cells;
   }
   EXPECT_GT(changed_cells, 1000u);
+}
+
+TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuild) {
+  checkIncrementalUpdate(warehouse());
+}
+
+TEST(LikelihoodFieldTest, IncrementalUpdateEqualsFullRebuildWithSolidBlocks) {
+  // The wall change carves into a solid block: cells deep inside it become surface cells.
+  checkIncrementalUpdate(solidWarehouse());
+  // Single-cell changes next to and inside a solid block change the surface of neighbours.
+  const Warehouse& w = solidWarehouse();
+  OccupancyGrid map = w.map;
+  LikelihoodField incremental(w.geometry, LikelihoodFieldOptions());
+  ASSERT_TRUE(incremental.rebuild(map).isOk());
+  for (const CellIndex c : {CellIndex{150, 150}, CellIndex{99, 120}, CellIndex{100, 130}}) {
+    const std::int64_t i = w.geometry.linear(c);
+    map.setLogOdds(i, map.state(i) == CellState::kOccupied ? -500 : 500);
+    ASSERT_TRUE(incremental.update(map, CellWindow{c.cx, c.cy, c.cx + 1, c.cy + 1}).isOk());
+  }
+  LikelihoodField full(w.geometry, LikelihoodFieldOptions());
+  ASSERT_TRUE(full.rebuild(map).isOk());
+  EXPECT_TRUE(incremental.distances() == full.distances());
+  EXPECT_GT(full.cellDistance(150, 150), 0.0);
+  EXPECT_EQ(full.cellDistance(151, 150), 0.0);  // next to the hole: a surface cell now
+}
+
+TEST(LikelihoodFieldTest, SolidBlockInteriorIsFarFromTheSurface) {
+  const Warehouse& w = solidWarehouse();
+  // Block (5..15)²: cell 100 holds the face x = 5; cells further in are 1, 2, ... cells away.
+  EXPECT_EQ(w.field.cellDistance(100, 150), 0.0);
+  EXPECT_NEAR(w.field.cellDistance(101, 150), 0.025, 1e-12);
+  EXPECT_NEAR(w.field.cellDistance(103, 150), 0.125, 1e-12);
+  EXPECT_EQ(w.field.cellDistance(200, 200), 0.40);
+  // Symmetric about the face: in front of it as behind it.
+  EXPECT_NEAR(w.field.cellDistance(97, 150), w.field.cellDistance(103, 150), 1e-12);
 }
 
 TEST(LikelihoodFieldTest, UpdateDoesNotAllocateAndIgnoresEmptyWindows) {
@@ -171,6 +239,8 @@ TEST(LikelihoodFieldTest, InterpolationIsExactAtCellCentresAndTruncatedOutside) 
 // ---------------------------------------------------------------------------------------------
 
 // Central-difference Jacobian of a 3-parameter cost function.
+void checkOccupiedSpaceJacobian(const Warehouse& w);
+
 Eigen::MatrixXd numericJacobian(const ceres::CostFunction& cost, const double* x, double h) {
   const int m = cost.num_residuals();
   Eigen::MatrixXd j(m, 3);
@@ -200,7 +270,31 @@ Eigen::MatrixXd autoJacobian(const ceres::CostFunction& cost, const double* x) {
 }
 
 TEST(CeresScanMatcherTest, OccupiedSpaceJacobianMatchesNumericDifferentiation) {
-  const Warehouse& w = warehouse();
+  for (const Warehouse* w : {&warehouse(), &solidWarehouse()}) {
+    checkOccupiedSpaceJacobian(*w);
+  }
+}
+
+TEST(CeresScanMatcherTest, OccupiedSpaceJacobianMatchesInsideSolidBlocks) {
+  const Warehouse& w = solidWarehouse();
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int informative = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    // Endpoints just inside the block's west face x = 5 (up to 30 cm deep).
+    const double pose[3] = {4.0 + 0.05 * u(rng), 10.0 + 0.1 * u(rng), 0.1 * u(rng)};
+    const double px = 1.15 + 0.15 * u(rng), py = 0.3 * u(rng);
+    std::unique_ptr<ceres::CostFunction> cost(
+        createOccupiedSpaceCostFunction(w.field, 0.7, px, py));
+    const Eigen::MatrixXd a = autoJacobian(*cost, pose);
+    const Eigen::MatrixXd n = numericJacobian(*cost, pose, 1e-6);
+    EXPECT_LT((a - n).norm(), 1e-5 * (1.0 + n.norm())) << "auto " << a << " numeric " << n;
+    if (n.norm() > 1e-2) ++informative;
+  }
+  EXPECT_GT(informative, 20);  // inside the block the field has a gradient now
+}
+
+void checkOccupiedSpaceJacobian(const Warehouse& w) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   int informative = 0;
@@ -312,6 +406,7 @@ TEST(CeresScanMatcherTest, RefusesEmptyScanAndNonFinitePrior) {
 
 struct TrackRun {
   double max_error_m = 0.0;
+  double mean_error_m = 0.0;
   double max_odometry_error_m = 0.0;
   double mean_quality = 0.0;
   int lost_scans = 0;
@@ -336,12 +431,14 @@ TrackRun runLoop(const LikelihoodField& field, const std::vector<Box>& world,
     const Scan scan = scanAt(world, truth[k].compose(options.T_robot_laser), &rng);
     const TrackingEstimate& e = tracker.onScan(&field, scan, odom);
     run.max_error_m = std::max(run.max_error_m, translationError(e.T_map_robot, truth[k]));
+    run.mean_error_m += translationError(e.T_map_robot, truth[k]);
     run.max_odometry_error_m =
         std::max(run.max_odometry_error_m, translationError(odom_only, truth[k]));
     run.mean_quality += e.quality;
     if (e.state == TrackingState::kLost) ++run.lost_scans;
   }
   run.mean_quality /= std::max(1, steps - 1);
+  run.mean_error_m /= std::max(1, steps - 1);
   return run;
 }
 
@@ -371,6 +468,28 @@ TEST(PoseTrackerTest, TracksWarehouseLoopWithNoisyOdometryWithinFiveCentimetres)
   EXPECT_LT(run.max_error_m, 0.05);
   EXPECT_GT(run.max_odometry_error_m, 0.3);  // odometry alone drifts far more
   EXPECT_GT(run.mean_quality, 0.9);
+  EXPECT_EQ(run.lost_scans, 0);
+}
+
+TEST(PoseTrackerTest, SolidBlocksDoNotBiasTracking) {
+  // Ground-truth-like map: the blocks are solid, and solid racks stand along the corridors.
+  std::vector<Box> world = testing::warehouseBoxes();
+  for (int i = 0; i < 5; ++i) {
+    world.push_back({6.0 + 1.8 * i, 0.2, 7.0 + 1.8 * i, 1.2});    // south wall racks
+    world.push_back({0.2, 6.0 + 1.8 * i, 1.2, 7.0 + 1.8 * i});    // west wall racks
+    world.push_back({16.2, 6.0 + 1.8 * i, 17.0, 7.0 + 1.8 * i});  // middle corridor racks
+  }
+  const GridGeometry geometry = testing::warehouseGeometry();
+  const OccupancyGrid map = testing::rasterize(world, geometry, true);
+  LikelihoodField field(geometry, LikelihoodFieldOptions());
+  ASSERT_TRUE(field.rebuild(map).isOk());
+  PoseTrackerOptions o;
+  o.T_robot_laser = Pose2{0.15, 0.0, 0.0};
+  const TrackRun run = runLoop(field, world, o, 21);
+  std::printf("solid blocks and racks: mean tracking error %.4f m, max %.4f m\n", run.mean_error_m,
+              run.max_error_m);
+  EXPECT_LT(run.mean_error_m, 0.015);
+  EXPECT_LT(run.max_error_m, 0.05);
   EXPECT_EQ(run.lost_scans, 0);
 }
 

@@ -36,8 +36,10 @@ inline GridGeometry warehouseGeometry() {
 }
 
 // Rasterises boxes the way a laser-built map looks: cells on a box's surface occupied, cells
-// inside a box unknown (never seen), all others free.
-inline OccupancyGrid rasterize(const std::vector<Box>& boxes, const GridGeometry& geometry) {
+// inside a box unknown (never seen), all others free; with `solid`, the way ground truth and
+// M0 maps look: cells inside a box occupied as well.
+inline OccupancyGrid rasterize(const std::vector<Box>& boxes, const GridGeometry& geometry,
+                               bool solid = false) {
   OccupancyGrid grid(geometry, OccupancyGridOptions());
   const OccupancyGridOptions& o = grid.options();
   const double half = 0.5 * geometry.resolution() - 1e-9;
@@ -61,7 +63,7 @@ inline OccupancyGrid rasterize(const std::vector<Box>& boxes, const GridGeometry
       if (surface) {
         grid.setLogOdds(i, o.clamp_max);
       } else if (inside) {
-        grid.setLogOdds(i, 0);
+        grid.setLogOdds(i, solid ? o.clamp_max : 0);
       } else {
         grid.setLogOdds(i, o.clamp_min);
       }
