@@ -11,6 +11,9 @@ Status ChangeDetectorOptions::validate() const {
   if (!finiteNonNeg(abs_tolerance_m) || !finiteNonNeg(rel_tolerance)) {
     return invalidArgument("change_detector tolerances must be finite and >= 0");
   }
+  if (beam_stride < 1 || beam_stride > 16) {
+    return invalidArgument("change_detector.beam_stride must be in [1, 16]");
+  }
   if (min_run_beams < 1 || min_run_beams > kMaxBeams) {
     return invalidArgument("change_detector.min_run_beams must be in [1, 401]");
   }
@@ -49,25 +52,33 @@ bool ChangeDetector::update(const OccupancyGrid& map, const Pose2& T_world_laser
     return changing_;
   }
   const double max_range = std::min(options_.max_compare_range_m, scan.range_max_m);
+  const int stride = options_.beam_stride;
   // Expected ranges first (the grazing test needs the neighbours').
-  for (int i = 0; i < scan.beam_count; ++i) {
+  for (int i = 0; i < scan.beam_count; i += stride) {
     const double angle = T_world_laser.theta_rad + scan.angle(i);
     const RayCastResult r = castRay(map, T_world_laser.x_m, T_world_laser.y_m, angle, max_range);
     expected_m_[i] = static_cast<float>(r.range_m);
     expected_state_[i] = !r.all_known ? 0 : (r.hit ? 1 : 2);
   }
   const double tan_max_incidence = std::tan(options_.max_incidence_rad);
-  for (int i = 0; i < scan.beam_count; ++i) {
+  for (int i = 0; i < scan.beam_count; i += stride) {
     if (scan.flags[i] & (kBeamInvalid | kBeamDazzle)) continue;  // no information
     if (expected_state_[i] == 0) continue;  // expected range unknown: not compared
     RayCastResult expected;
     expected.hit = expected_state_[i] == 1;
     expected.range_m = expected_m_[i];
-    if (expected.hit && i > 0 && i + 1 < scan.beam_count && expected_state_[i - 1] == 1 &&
-        expected_state_[i + 1] == 1) {
+    // A beam at the edge of an object in the map (a neighbour's expected ray misses it, or
+    // runs into unknown) grazes a corner: a small pose error flips its expected range.
+    if (i >= stride && i + stride < scan.beam_count &&
+        (expected_state_[i - stride] != expected_state_[i] ||
+         expected_state_[i + stride] != expected_state_[i])) {
+      continue;
+    }
+    if (expected.hit && i >= stride && i + stride < scan.beam_count) {
       // tan(incidence) = |dr/dθ| / r on a straight surface.
-      const double slope = std::abs(double(expected_m_[i + 1]) - double(expected_m_[i - 1])) /
-                           (2.0 * std::abs(scan.angle_increment_rad) * expected.range_m);
+      const double slope =
+          std::abs(double(expected_m_[i + stride]) - double(expected_m_[i - stride])) /
+          (2.0 * stride * std::abs(scan.angle_increment_rad) * expected.range_m);
       if (slope > tan_max_incidence) continue;
     }
     const bool measured_return = scan.hasReturn(i);
@@ -90,13 +101,13 @@ bool ChangeDetector::update(const OccupancyGrid& map, const Pose2& T_world_laser
   int i = 0;
   while (i < scan.beam_count) {
     if (raw_[i] == 0) {
-      ++i;
+      i += stride;
       continue;
     }
     int j = i;
-    while (j < scan.beam_count && raw_[j] != 0) ++j;
-    if (j - i >= options_.min_run_beams) {
-      for (int k = i; k < j; ++k) {
+    while (j < scan.beam_count && raw_[j] != 0) j += stride;
+    if ((j - i) / stride >= options_.min_run_beams) {
+      for (int k = i; k < j; k += stride) {
         verdicts_[k] = raw_[k];
         if (raw_[k] == 1)
           ++last_.shorter;

@@ -17,6 +17,9 @@ struct ChangeDetectorOptions {
   // Only runs of at least this many adjacent disagreeing beams count (goods are extended
   // objects; isolated outliers are noise).
   int min_run_beams = 3;
+  // Compare every n-th beam only (expected ranges are ray casts, the costly part of Δ-awareness);
+  // runs (min_run_beams) count compared beams.
+  int beam_stride = 2;
   // Beams whose expected range is beyond this are not compared.
   double max_compare_range_m = 7.5;
   // Weighted recency average Q += alpha (r - Q) (Sutton & Barto).
@@ -25,8 +28,8 @@ struct ChangeDetectorOptions {
   double q_on = 0.035;
   double q_off = 0.015;
   // Beams that graze a map surface (incidence beyond this angle from its normal, estimated from
-  // the expected ranges of the neighbouring beams) are not compared: a few cm of pose error
-  // moves their hit point by metres.
+  // the expected ranges of the neighbouring beams) or pass an object's edge (a neighbour's
+  // expected ray misses it) are not compared: a few cm of pose error moves their hit by metres.
   double max_incidence_rad = 1.22;  // 70°
   // Fewer compared beams than this: the scan says nothing (Q is not updated).
   int min_compared_beams = 20;

@@ -48,6 +48,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("abs_tolerance_m", &o->change.abs_tolerance_m, 0.0, 10.0);
     s.value("rel_tolerance", &o->change.rel_tolerance, 0.0, 1.0);
     s.value("min_run_beams", &o->change.min_run_beams, 1, 401);
+    s.value("beam_stride", &o->change.beam_stride, 1, 16);
     s.value("max_compare_range_m", &o->change.max_compare_range_m, 0.1, 100.0);
     s.value("alpha", &o->change.alpha, 1e-6, 1.0);
     s.value("q_on", &o->change.q_on, 0.0, 1.0);

@@ -182,9 +182,9 @@ TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
     }
   }
   EXPECT_GT(changed, 0);
-  // Surface jitter is suppressed (suppressSurfaceJitter); what remains comes from the
-  // tracker's few-cm pose error. Without suppression this is about half of all changes.
-  EXPECT_LE(changed_far, changed / 5) << changed_far << " of " << changed;
+  // The merge writes only change-supported cells (and no surface jitter): with every observed
+  // cell written, as the paper does, about half of the changed cells were static structure.
+  EXPECT_LE(changed_far, changed / 20) << changed_far << " of " << changed;
   // The merged window is marked for dispatch, with the time-map fresh there.
   EXPECT_GT(mapper.dirtyTiles().dirtyCount(), 0);
   EXPECT_GT(mapper.timeMap().value(m0.geometry().linear({int(10.0 / kRes), int(11.0 / kRes)})),
