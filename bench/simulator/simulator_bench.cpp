@@ -41,14 +41,17 @@ BENCHMARK(BM_LaserScan)->Arg(181)->Arg(361);
 void BM_DiffDriveStep(benchmark::State& state) {
   const World world = *World::create(defaultLayout(), 1);
   WorldCollisions collisions(&world);
-  DiffDrive drive(DiffDriveOptions{}, {2.5, 2.5, 0.0});
+  // Circles of ~1 m radius in the free crossing at the centre; a new command at 10 Hz (each
+  // one restarts CVODE, as the runner does when a brain changes its command).
+  DiffDrive drive(DiffDriveOptions{}, {17.5, 16.5, 0.0});
   long k = 0;
   for (auto _ : state) {
-    if (k % 10 == 0) drive.command(0.4, (k / 10) % 2 == 0 ? 0.3 : -0.3);  // new command at 10 Hz
+    if (k % 10 == 0) drive.command((k / 10) % 2 == 0 ? 0.40 : 0.38, 0.4);
     drive.advance(0.01, &collisions);
     ++k;
   }
   benchmark::DoNotOptimize(drive.state().pose.x_m);
+  if (drive.stalled()) state.SkipWithError("the robot hit something");
 }
 BENCHMARK(BM_DiffDriveStep);
 
