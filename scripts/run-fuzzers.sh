@@ -5,7 +5,8 @@
 #   scripts/run-fuzzers.sh [--time SECONDS | --runs N] [--build-dir DIR] [--jobs J] [TARGET...]
 #
 # Defaults: --time 60, build dir <repo>/build-fuzz, all targets. Corpora and crash files go to
-# <build-dir>/fuzz/corpus/<target>/ and <build-dir>/fuzz/artifacts/<target>/. Exit status is
+# <build-dir>/fuzz/corpus/<target>/ and <build-dir>/fuzz/artifacts/<target>/; the committed
+# seeds in tests/fuzz/corpus/<target>/ (if any) are read as well, never written. Exit status is
 # non-zero if any target crashed.
 set -euo pipefail
 
@@ -54,11 +55,13 @@ for t in "${targets[@]}"; do
   corpus="$build_dir/fuzz/corpus/$t"
   artifacts="$build_dir/fuzz/artifacts/$t"
   mkdir -p "$corpus" "$artifacts"
+  seeds=()
+  [[ -d "$repo/tests/fuzz/corpus/$t" ]] && seeds=("$repo/tests/fuzz/corpus/$t")
   limit=(-max_total_time="$time_s")
   [[ -n "$runs" ]] && limit=(-runs="$runs")
   echo "== $t (${limit[*]})"
   if ! "$build_dir/fuzz/$t" "${limit[@]}" -max_len=4096 -print_final_stats=1 \
-      -artifact_prefix="$artifacts/" "$corpus" 2>&1 | tail -n 25; then
+      -artifact_prefix="$artifacts/" "$corpus" "${seeds[@]}" 2>&1 | tail -n 25; then
     echo "== $t: CRASH (see $artifacts)"
     status=1
   fi

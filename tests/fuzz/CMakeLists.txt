@@ -1,6 +1,8 @@
 # libFuzzer targets: every *_fuzz.cpp here becomes one (needs clang; DELTAMAP_BUILD_FUZZ=ON).
-# A target named <part>_..._fuzz links deltamap_hal_<part> when that library exists, else the
-# deltamap_hal umbrella. scripts/run-fuzzers.sh builds and runs them all.
+# A target named <part>_..._fuzz links the first of deltamap_hal_<part>, deltamap_daemon_<part>,
+# deltamap_simulator_<part> that exists, else the deltamap_hal umbrella. Shared bodies
+# (<name>_fuzz_body.h) are also replayed deterministically by tests/fuzz_replay.
+# scripts/run-fuzzers.sh builds and runs them all.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "DELTAMAP_BUILD_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
 endif()
@@ -12,11 +14,14 @@ foreach(src ${_fuzz_sources})
   add_executable(${name} ${src})
   target_compile_options(${name} PRIVATE ${DELTAMAP_WARNING_FLAGS} -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-  if(TARGET deltamap_hal_${part})
-    target_link_libraries(${name} PRIVATE deltamap_hal_${part})
-  else()
-    target_link_libraries(${name} PRIVATE deltamap_hal)
-  endif()
+  set(_lib deltamap_hal)
+  foreach(module hal daemon simulator)
+    if(TARGET deltamap_${module}_${part})
+      set(_lib deltamap_${module}_${part})
+      break()
+    endif()
+  endforeach()
+  target_link_libraries(${name} PRIVATE ${_lib})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
   list(APPEND DELTAMAP_FUZZ_TARGETS ${name})
 endforeach()

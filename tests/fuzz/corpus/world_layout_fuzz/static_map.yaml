@@ -1,0 +1,3 @@
+static_map: maps/none.yaml
+resolution_m: 0.05
+slots: [[1, 1, 1, 1]]
