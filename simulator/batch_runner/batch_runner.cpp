@@ -138,9 +138,9 @@ class ProgressBar {
     hms(sim_s, sim_txt);
     hms(total_s_, total_txt);
     hms(eta, eta_txt);
-    std::fprintf(stderr, "\rrun %d/%d [%s] %5.1f%%  sim %s / %s  %6.0fx  ETA %s ", run_index_ + 1,
-                 run_count_, bar, 100.0 * frac, sim_txt, total_txt, speed, eta_txt);
-    if (force) std::fprintf(stderr, "\n");
+    std::fprintf(stderr, "%srun %d/%d [%s] %5.1f%%  sim %s / %s  %6.0fx  ETA %s ", tty_ ? "\r" : "",
+                 run_index_ + 1, run_count_, bar, 100.0 * frac, sim_txt, total_txt, speed, eta_txt);
+    if (force || !tty_) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
   double wallSeconds() const { return core::usToSeconds(wall_.now() - start_us_); }
