@@ -67,9 +67,12 @@ Result<HoughSpectrum> HoughSpectrum::compute(const TriStateGrid& grid, const Cel
     const float c = static_cast<float>(std::cos(theta));
     const float s = static_cast<float>(std::sin(theta));
     std::fill(accumulator.begin(), accumulator.end(), 0);
+    // rho + rho_offset + 0.5 > 0, so truncation is floor: rounding half up, the same for every
+    // cell, keeps the histogram exactly shift-invariant (and avoids a libm call per cell).
+    const float offset = static_cast<float>(rho_offset) + 0.5f;
     for (std::size_t i = 0; i < n; ++i) {
       const float rho = xs[i] * c + ys[i] * s;
-      ++accumulator[static_cast<int>(std::lround(rho)) + rho_offset];
+      ++accumulator[static_cast<int>(rho + offset)];
     }
     double sum = 0.0;
     for (const std::int32_t v : accumulator) sum += static_cast<double>(v) * v;

@@ -422,58 +422,64 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   }
 
   const int bins = std::max(4, static_cast<int>(std::lround(180.0 / opt.angle_resolution_deg)));
-  Result<HoughSpectrum> spectrum_b = HoughSpectrum::compute(second, sc.window_b, bins);
-  if (!spectrum_b) {
-    return Status(spectrum_b.status().code(), "second map: " + spectrum_b.status().message());
-  }
-  Result<HoughSpectrum> spectrum_a = HoughSpectrum::compute(map, sc.region_a, bins);
-  if (!spectrum_a) {
-    if (prior != nullptr && spectrum_a.status().code() == StatusCode::kFailedPrecondition) {
-      result.reason = "refused: no occupied cell of the first map within the search region";
-      return result;
-    }
-    return Status(spectrum_a.status().code(), "first map: " + spectrum_a.status().message());
-  }
-
-  // Rotation hypotheses from the spectrum correlation (HS_a(θ) = HS_b(θ − ψ)).
-  std::vector<double> cc = circularCrossCorrelation(spectrum_b->values(), spectrum_a->values());
-  double norm_a = 0.0, norm_b = 0.0;
-  for (double v : spectrum_a->values()) norm_a += v * v;
-  for (double v : spectrum_b->values()) norm_b += v * v;
-  const double cc_norm = std::sqrt(norm_a * norm_b);
-  for (double& v : cc) v /= cc_norm;
-  const double bin_rad = spectrum_a->binWidthRad();
   std::vector<std::pair<double, double>> rotations;  // (psi, spectrum correlation)
-  auto addRotation = [&](double psi, double corr) {
-    psi = wrapAngle(psi);
-    for (const auto& r : rotations) {
-      if (std::abs(wrapAngle(r.first - psi)) < 0.5 * bin_rad) return;
-    }
-    rotations.emplace_back(psi, corr);
-  };
-  const std::vector<CircularPeak> peaks = circularLocalMaxima(cc, 0);
-  if (prior == nullptr) {
-    int kept = 0;
-    for (const CircularPeak& p : peaks) {
-      if (kept >= opt.max_rotation_hypotheses) break;
-      const double psi = p.position * bin_rad;
-      addRotation(psi, p.value);
-      addRotation(psi + kPi, p.value);
-      ++kept;
-    }
+  const double bin_rad = kPi / bins;
+  if (prior != nullptr && sc.angle_rad <= 3.0 * bin_rad) {
+    // A search this narrow is the refinement's job: the spectra (the costliest part on solid
+    // maps) could only re-propose the prior's rotation. Its spectrum correlation is not computed.
+    rotations.emplace_back(wrapAngle(sc.prior.psi), 0.0);
   } else {
-    const double k_prior = std::fmod(sc.prior.psi + 2.0 * kPi, kPi) / bin_rad;
-    const int n = static_cast<int>(cc.size());
-    const double prior_corr = cc[static_cast<int>(std::lround(k_prior)) % n];
-    addRotation(sc.prior.psi, prior_corr);
-    int kept = 1;
-    for (const CircularPeak& p : peaks) {
-      if (kept >= opt.max_rotation_hypotheses) break;
-      for (int turn = 0; turn < 2; ++turn) {
-        const double psi = p.position * bin_rad + turn * kPi;
-        if (std::abs(wrapAngle(psi - sc.prior.psi)) <= sc.angle_rad) {
-          addRotation(psi, p.value);
-          ++kept;
+    Result<HoughSpectrum> spectrum_b = HoughSpectrum::compute(second, sc.window_b, bins);
+    if (!spectrum_b) {
+      return Status(spectrum_b.status().code(), "second map: " + spectrum_b.status().message());
+    }
+    Result<HoughSpectrum> spectrum_a = HoughSpectrum::compute(map, sc.region_a, bins);
+    if (!spectrum_a) {
+      if (prior != nullptr && spectrum_a.status().code() == StatusCode::kFailedPrecondition) {
+        result.reason = "refused: no occupied cell of the first map within the search region";
+        return result;
+      }
+      return Status(spectrum_a.status().code(), "first map: " + spectrum_a.status().message());
+    }
+
+    // Rotation hypotheses from the spectrum correlation (HS_a(θ) = HS_b(θ − ψ)).
+    std::vector<double> cc = circularCrossCorrelation(spectrum_b->values(), spectrum_a->values());
+    double norm_a = 0.0, norm_b = 0.0;
+    for (double v : spectrum_a->values()) norm_a += v * v;
+    for (double v : spectrum_b->values()) norm_b += v * v;
+    const double cc_norm = std::sqrt(norm_a * norm_b);
+    for (double& v : cc) v /= cc_norm;
+    auto addRotation = [&](double psi, double corr) {
+      psi = wrapAngle(psi);
+      for (const auto& r : rotations) {
+        if (std::abs(wrapAngle(r.first - psi)) < 0.5 * bin_rad) return;
+      }
+      rotations.emplace_back(psi, corr);
+    };
+    const std::vector<CircularPeak> peaks = circularLocalMaxima(cc, 0);
+    if (prior == nullptr) {
+      int kept = 0;
+      for (const CircularPeak& p : peaks) {
+        if (kept >= opt.max_rotation_hypotheses) break;
+        const double psi = p.position * bin_rad;
+        addRotation(psi, p.value);
+        addRotation(psi + kPi, p.value);
+        ++kept;
+      }
+    } else {
+      const double k_prior = std::fmod(sc.prior.psi + 2.0 * kPi, kPi) / bin_rad;
+      const int n = static_cast<int>(cc.size());
+      const double prior_corr = cc[static_cast<int>(std::lround(k_prior)) % n];
+      addRotation(sc.prior.psi, prior_corr);
+      int kept = 1;
+      for (const CircularPeak& p : peaks) {
+        if (kept >= opt.max_rotation_hypotheses) break;
+        for (int turn = 0; turn < 2; ++turn) {
+          const double psi = p.position * bin_rad + turn * kPi;
+          if (std::abs(wrapAngle(psi - sc.prior.psi)) <= sc.angle_rad) {
+            addRotation(psi, p.value);
+            ++kept;
+          }
         }
       }
     }
