@@ -10,7 +10,7 @@ deltamap_test(map_aligner_test
 deltamap_test(map_aligner_acceptance_test
   SOURCES map_aligner_acceptance_test.cpp
   DEPS deltamap_core_merge
-  LABELS core merge
+  LABELS core merge slow
   TIMEOUT 900)
 deltamap_test(delta_merge_test
   SOURCES delta_merge_test.cpp

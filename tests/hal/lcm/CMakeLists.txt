@@ -7,7 +7,7 @@ deltamap_test(checked_decode_test
 deltamap_test(lcm_hal_test
   SOURCES lcm_hal_test.cpp
   DEPS deltamap_hal_lcm
-  LABELS hal lcm
+  LABELS hal lcm threads
   TIMEOUT 60)
 
 deltamap_test(tile_batch_test
