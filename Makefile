@@ -41,18 +41,20 @@ test: build
 test-release: build
 	@scripts/run-tests.sh $(BUILD) release
 
-# ASan+UBSan over the whole suite except the long end-to-end scenarios.
+# ASan+UBSan over the whole suite except the tests labelled slow.
 test-asan: deps
-	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
 	@cmake --build $(BUILD_ASAN) -j $(JOBS)
 	@scripts/run-tests.sh $(BUILD_ASAN) asan
 
-# TSan over the threaded parts (queues, drivers, emulators, transport).
+# TSan over the threaded parts (queues, serial ports, drivers against emulators, LCM HAL): the
+# test binaries labelled "threads".
+TSAN_TARGETS ?= core_types_test serial_test hal_p2os_test lcm_hal_test lms200_hil_test hil_p2os_test
 test-tsan: deps
-	@cmake -S . -B $(BUILD_TSAN) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	@cmake -S . -B $(BUILD_TSAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=thread -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
-	@cmake --build $(BUILD_TSAN) -j $(JOBS)
+	@cmake --build $(BUILD_TSAN) -j $(JOBS) --target $(TSAN_TARGETS)
 	@scripts/run-tests.sh $(BUILD_TSAN) tsan
 
 demo: build
