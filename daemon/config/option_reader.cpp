@@ -37,7 +37,8 @@ void OptionReader::read(const char* key, bool* value) {
   }
 }
 
-void OptionReader::read(const char* key, int* value, double min, double max) {
+template <typename Int>
+void OptionReader::readInteger(const char* key, Int* value, double min, double max) {
   YAML::Node v;
   if (!fetch(key, &v)) return;
   try {
@@ -48,25 +49,18 @@ void OptionReader::read(const char* key, int* value, double min, double max) {
       errors_->push_back(s.str());
       return;
     }
-    *value = static_cast<int>(x);
+    *value = static_cast<Int>(x);
   } catch (const YAML::Exception&) {
     errors_->push_back(keyPath(key) + ": expected an integer");
   }
 }
 
+void OptionReader::read(const char* key, int* value, double min, double max) {
+  readInteger(key, value, min, max);
+}
+
 void OptionReader::read(const char* key, std::int64_t* value, double min, double max) {
-  YAML::Node v;
-  if (!fetch(key, &v)) return;
-  try {
-    const long long x = v.as<long long>();
-    if (x < min || x > max) {
-      errors_->push_back(keyPath(key) + ": value out of range");
-      return;
-    }
-    *value = x;
-  } catch (const YAML::Exception&) {
-    errors_->push_back(keyPath(key) + ": expected an integer");
-  }
+  readInteger(key, value, min, max);
 }
 
 void OptionReader::read(const char* key, double* value, double min, double max) {

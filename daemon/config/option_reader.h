@@ -61,6 +61,8 @@ class OptionReader {
 
  private:
   std::string keyPath(const char* key) const;
+  template <typename Int>
+  void readInteger(const char* key, Int* value, double min, double max);
   bool fetch(const char* key, YAML::Node* out);
 
   YAML::Node node_;
