@@ -12,6 +12,9 @@ using core::invalidArgument;
 using core::Result;
 using core::Status;
 
+// Most container slots all storage blocks together may hold (the paper's world has 400).
+constexpr double kMaxBlockSlots = 1000000.0;
+
 bool finitePositive(double v) { return std::isfinite(v) && v > 0.0; }
 
 Status rectStatus(const RectM& r, const std::string& what) {
@@ -164,6 +167,7 @@ Status Layout::validate() const {
   if (!std::isfinite(outer_wall_thickness_m) || outer_wall_thickness_m < 0.0) {
     return invalidArgument("layout.outer_wall_thickness_m: must be >= 0");
   }
+  double block_slots = 0.0;
   for (std::size_t i = 0; i < blocks.size(); ++i) {
     const StorageBlock& b = blocks[i];
     const std::string what = "layout.blocks[" + std::to_string(i) + "]";
@@ -175,6 +179,14 @@ Status Layout::validate() const {
     }
     if (!std::isfinite(b.gap_m) || b.gap_m < 0.0) {
       return invalidArgument(what + ".gap_m: must be >= 0");
+    }
+    // expandSlots' counts, in doubles: bounded before anything is cast to int or allocated.
+    const double nx = std::floor((b.area.w_m + b.gap_m + 1e-9) / (b.slot_w_m + b.gap_m));
+    const double ny = std::floor((b.area.h_m + b.gap_m + 1e-9) / (b.slot_h_m + b.gap_m));
+    block_slots += nx * ny;
+    if (!(block_slots <= kMaxBlockSlots)) {
+      return invalidArgument(what + ": the blocks hold more than " +
+                             std::to_string(static_cast<int>(kMaxBlockSlots)) + " slots");
     }
   }
   for (std::size_t i = 0; i < solid_rects.size(); ++i) {
