@@ -113,8 +113,9 @@ core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options
       return bad("FLASER: expected " + std::to_string(expected) + " fields, got " +
                  std::to_string(t.size()));
     }
-    // 180° field: odd counts include both ends (181 = 1°), even counts are π/n apart.
-    const double increment = (n % 2 == 1) ? kPi / (n - 1) : kPi / n;
+    // 180° field: odd counts include both ends (181 = 1°), even counts (and a lone reading,
+    // which has no two ends) are π/n apart.
+    const double increment = (n % 2 == 1 && n > 1) ? kPi / (n - 1) : kPi / n;
     bool ok = false;
     fillScan(t, 2, n, -kPi / 2.0, increment, options, &record->scan, &ok);
     if (!ok) return bad("FLASER: a range reading is not a finite number");

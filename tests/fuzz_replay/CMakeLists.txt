@@ -1,0 +1,6 @@
+# Deterministic replay of the parser fuzz bodies of tests/fuzz/ (gcc, normal suite).
+deltamap_test(fuzz_replay_test
+  SOURCES fuzz_replay_test.cpp
+  DEPS deltamap_hal_carmen deltamap_hal_files deltamap_hal_lcm deltamap_daemon_config
+       deltamap_simulator_world
+  LABELS fuzz)
