@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -67,7 +68,9 @@ void fillScan(const Tokens& t, std::size_t first, int n, double angle_min, doubl
   *ok = true;
   for (int i = 0; i < n; ++i) {
     double r;
-    if (!toDouble(t[first + static_cast<std::size_t>(i)], &r)) {
+    // Scans hold floats: a reading beyond float range is as unusable as a non-number.
+    if (!toDouble(t[first + static_cast<std::size_t>(i)], &r) ||
+        std::fabs(r) > static_cast<double>(std::numeric_limits<float>::max())) {
       *ok = false;
       return;
     }

@@ -65,6 +65,15 @@ TEST(CarmenLineFuzzReplayTest, SingleReadingFlaserHasFiniteIncrement) {
   runOnce(hal::fuzzCarmenLine, line);
 }
 
+// Regression (carmen_line_fuzz): a finite reading beyond float range became an infinite range.
+TEST(CarmenLineFuzzReplayTest, ReadingBeyondFloatRangeIsRefused) {
+  const std::string line = "FLASER 3 1.0 4e38 2.0 0 0 0 0 0 0 7.5 host 7.5";
+  hal::CarmenRecord record;
+  EXPECT_EQ(hal::parseCarmenLine(line, {}, &record).code(), core::StatusCode::kInvalidArgument);
+  runOnce(hal::fuzzCarmenLine, line);
+  runOnce(hal::fuzzCarmenLine, "FLASER 3 1.0 3e38 2.0 0 0 0 0 0 0 7.5 host 7.5");
+}
+
 TEST(RosMapYamlFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   const std::vector<Bytes> seeds = seedsOf("files_ros_map_yaml_fuzz", {});
   EXPECT_GT(replay(seeds, 1500, 500, 200, true, 12, hal::fuzzRosMapYaml), 5000);
