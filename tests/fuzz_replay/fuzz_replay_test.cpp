@@ -141,5 +141,25 @@ TEST(LayoutFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   EXPECT_GT(replay(seeds, 1500, 500, 200, true, 19, sim::fuzzLayout), 4000);
 }
 
+// Regression (world_layout_fuzz): a block of absurdly many slots validated, then expandSlots
+// cast an infinite count to int (1e300 m block of 1e-300 m slots) or tried to allocate 1e12
+// slots (1 km block of 1 mm slots).
+TEST(LayoutFuzzReplayTest, BlocksOfTooManySlotsAreRefused) {
+  for (const std::string text :
+       {"blocks:\n  - {rect: [0, 0, 1e300, 1e300], slot_m: [1e-300, 1e-300]}\n",
+        "blocks:\n  - {rect: [0, 0, 1000, 1000], slot_m: [0.001, 0.001]}\n",
+        "blocks:\n  - {rect: [0, 0, 1e308, 1], slot_m: [1, 1], gap_m: 1e308}\n"}) {
+    const core::Result<sim::Layout> layout = sim::parseLayout(YAML::Load(text), "");
+    ASSERT_FALSE(layout.isOk()) << text;
+    EXPECT_NE(layout.status().message().find("slots"), std::string::npos) << text;
+    runOnce(sim::fuzzLayout, text);
+  }
+  // The paper's world and a large but sane one still parse.
+  runOnce(sim::fuzzLayout, "blocks:\n  - {rect: [0, 0, 500, 500], slot_m: [1, 1]}\n");
+  EXPECT_TRUE(
+      sim::parseLayout(YAML::Load("blocks:\n  - {rect: [0, 0, 500, 500], slot_m: [1, 1]}"), "")
+          .isOk());
+}
+
 }  // namespace
 }  // namespace deltamap::fuzz_replay
