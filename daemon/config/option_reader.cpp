@@ -120,6 +120,11 @@ OptionReader OptionReader::child(const char* key) {
 void OptionReader::finish() {
   if (!present()) return;
   for (const auto& kv : node_) {
+    if (!kv.first.IsScalar()) {  // e.g. `{}: 1` or `[a]: 1`; as<std::string>() would throw
+      errors_->push_back((path_.empty() ? std::string("top level") : path_) +
+                         ": a key is not a plain name");
+      continue;
+    }
     const std::string key = kv.first.as<std::string>();
     if (used_.count(key) == 0) errors_->push_back(keyPath(key.c_str()) + ": unknown key");
   }

@@ -136,6 +136,18 @@ TEST(DeltaMapperOptionsFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   EXPECT_GT(replay(seeds, 400, 300, 200, true, 18, daemon::fuzzDeltaMapperOptions), 1500);
 }
 
+// Regression (config_delta_mapper_fuzz): a key that is not a scalar (`{}: 1`) made the unknown
+// key check throw YAML::TypedBadConversion out of readDeltaMapperOptions.
+TEST(DeltaMapperOptionsFuzzReplayTest, NonScalarKeysAreRefused) {
+  for (const std::string text : {"{}:\n", "[a, b]: 1\n", "grid: {{x: 1}: 2}\n"}) {
+    core::DeltaMapperOptions options;
+    const core::Status status = daemon::readDeltaMapperOptions(YAML::Load(text), "f", &options);
+    EXPECT_EQ(status.code(), core::StatusCode::kInvalidArgument) << text;
+    EXPECT_NE(status.message().find("not a plain name"), std::string::npos) << status.message();
+    runOnce(daemon::fuzzDeltaMapperOptions, text);
+  }
+}
+
 TEST(LayoutFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   const std::vector<Bytes> seeds = seedsOf("world_layout_fuzz", {});
   EXPECT_GT(replay(seeds, 1500, 500, 200, true, 19, sim::fuzzLayout), 4000);
