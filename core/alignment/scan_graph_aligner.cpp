@@ -50,16 +50,38 @@ Status ScanGraphAlignerOptions::validate() const {
   if (solver_max_iterations < 1 || solver_max_iterations > 1000) {
     return invalidArgument("scan_graph.solver_max_iterations must be in [1, 1000]");
   }
-  return Status::ok();
+  if (chunk_nodes < 1 || loop_min_index_gap < 1 || loop_candidates_per_node < 0 ||
+      loop_candidates_per_node > 50 || loop_candidate_spacing < 1 || loop_submap_half_width < 0 ||
+      loop_submap_half_width > 50 || loop_query_stride < 1 || loop_final_passes < 0 ||
+      loop_final_passes > 10) {
+    return invalidArgument(
+        "scan_graph loop closure: chunk, gap, spacing, stride >= 1, candidates and submap half "
+        "width in [0, 50], final passes in [0, 10]");
+  }
+  if (!(loop_search_radius_m >= 0.0) || !(loop_min_score >= 0.0 && loop_min_score <= 1.0) ||
+      !positive(loop_max_icp_shift_m) || !positive(loop_max_icp_shift_rad) ||
+      !positive(loop_cauchy_scale) || !positive(loop_information_factor)) {
+    return invalidArgument(
+        "scan_graph loop closure: radius >= 0, score in [0, 1], shifts, Cauchy scale and "
+        "information factor > 0");
+  }
+  return correlative.validate();
 }
 
 ScanGraphAligner::ScanGraphAligner(const ScanGraphAlignerOptions& options)
     : options_(options), icp_(options.icp) {
   DELTAMAP_CHECK(options_.validate().isOk());
   nodes_.resize(static_cast<std::size_t>(options_.capacity));
+  if (options_.incremental) {
+    correlative_ = std::make_unique<CorrelativeMatcher>(options_.correlative);
+    submap_points_.resize(static_cast<std::size_t>(2 * options_.loop_submap_half_width + 1));
+    submap_poses_.resize(submap_points_.size());
+    candidates_.reserve(static_cast<std::size_t>(options_.capacity));
+  }
   edges_.reserve(static_cast<std::size_t>(options_.capacity) *
-                 static_cast<std::size_t>(1 + options_.sequential_neighbours +
-                                          options_.max_extra_pairs_per_node));
+                 static_cast<std::size_t>(
+                     1 + options_.sequential_neighbours + options_.max_extra_pairs_per_node +
+                     (options_.incremental ? options_.loop_candidates_per_node : 0)));
 }
 
 void ScanGraphAligner::clear() {
@@ -116,15 +138,15 @@ Pose2 ScanGraphAligner::alignedPose(int i) const {
   return {n.pose[0], n.pose[1], normalizeAngle(n.pose[2])};
 }
 
-void ScanGraphAligner::addIcpEdge(int a, int b) {
+bool ScanGraphAligner::addIcpEdge(int a, int b) {
   const Pose2 guess = alignedPose(a).between(alignedPose(b));
   ++stats_.icp_attempts;
   const IcpResult r = icp_.match(nodes_[static_cast<std::size_t>(b)].points, guess);
-  if (!r.accepted) return;
+  if (!r.accepted) return false;
   Eigen::Matrix3d information = r.information;
   information.diagonal().array() += 1e-6;
   const Eigen::LLT<Eigen::Matrix3d> llt(information);
-  if (llt.info() != Eigen::Success) return;
+  if (llt.info() != Eigen::Success) return false;
   Edge e;
   e.a = a;
   e.b = b;
@@ -133,6 +155,26 @@ void ScanGraphAligner::addIcpEdge(int a, int b) {
   e.robust = true;
   edges_.push_back(e);
   ++stats_.icp_accepted;
+  return true;
+}
+
+void ScanGraphAligner::addOdometryEdge(int i) {
+  const Node& a = nodes_[static_cast<std::size_t>(i)];
+  const Node& b = nodes_[static_cast<std::size_t>(i + 1)];
+  Edge e;
+  e.a = i;
+  e.b = i + 1;
+  e.measurement = a.T_odom_robot.between(b.T_odom_robot);
+  const double d = std::hypot(e.measurement.x_m, e.measurement.y_m);
+  const double st =
+      std::max(options_.odometry_translation_min_m, options_.odometry_translation_fraction * d);
+  const double sr =
+      std::max(options_.odometry_rotation_min_rad,
+               options_.odometry_rotation_per_m * d +
+                   options_.odometry_rotation_fraction * std::abs(e.measurement.theta_rad));
+  e.sqrt_information = Eigen::Vector3d(1.0 / st, 1.0 / st, 1.0 / sr).asDiagonal();
+  edges_.push_back(e);
+  ++stats_.odometry_edges;
 }
 
 Status ScanGraphAligner::align() {
@@ -147,25 +189,124 @@ Status ScanGraphAligner::align() {
     n.pose[1] = n.initial.y_m;
     n.pose[2] = n.initial.theta_rad;
   }
-  // Odometry edges between consecutive stored scans.
-  for (int i = 0; i + 1 < size_; ++i) {
-    const Node& a = nodes_[static_cast<std::size_t>(i)];
-    const Node& b = nodes_[static_cast<std::size_t>(i + 1)];
-    Edge e;
-    e.a = i;
-    e.b = i + 1;
-    e.measurement = a.T_odom_robot.between(b.T_odom_robot);
-    const double d = std::hypot(e.measurement.x_m, e.measurement.y_m);
-    const double st =
-        std::max(options_.odometry_translation_min_m, options_.odometry_translation_fraction * d);
-    const double sr =
-        std::max(options_.odometry_rotation_min_rad,
-                 options_.odometry_rotation_per_m * d +
-                     options_.odometry_rotation_fraction * std::abs(e.measurement.theta_rad));
-    e.sqrt_information = Eigen::Vector3d(1.0 / st, 1.0 / st, 1.0 / sr).asDiagonal();
-    edges_.push_back(e);
-    ++stats_.odometry_edges;
+  return options_.incremental ? alignIncremental() : alignBatch();
+}
+
+Status ScanGraphAligner::alignIncremental() {
+  int last_closed = 0;
+  Status s = Status::ok();
+  for (int k = 1; k < size_; ++k) {
+    addOdometryEdge(k - 1);
+    double* p = nodes_[static_cast<std::size_t>(k)].pose;
+    const auto set = [p](const Pose2& q) {
+      p[0] = q.x_m;
+      p[1] = q.y_m;
+      p[2] = q.theta_rad;
+    };
+    set(alignedPose(k - 1).compose(edges_.back().measurement));
+    // Sequential matches; the one with the predecessor chains the first estimate.
+    for (int a = k - 1; a >= std::max(0, k - std::max(1, options_.sequential_neighbours)); --a) {
+      icp_.setReference(nodes_[static_cast<std::size_t>(a)].points);
+      if (addIcpEdge(a, k) && a == k - 1) {
+        set(alignedPose(k - 1).compose(edges_.back().measurement));
+      }
+    }
+    if (k % options_.chunk_nodes != 0 && k != size_ - 1) continue;
+    int closed = 0;
+    for (int q = last_closed + 1; q <= k; ++q) closed += closeLoops(q);
+    last_closed = k;
+    if (closed > 0 || k == size_ - 1) {
+      const int iterations = stats_.solver_iterations;
+      const double initial_cost = stats_.solves == 0 ? -1.0 : stats_.initial_cost;
+      s = solve();
+      if (!s) return s;
+      stats_.solver_iterations += iterations;
+      if (initial_cost >= 0.0) stats_.initial_cost = initial_cost;
+    }
   }
+  // Final passes: every node looks for closures again from the optimised estimates.
+  for (int pass = 0; pass < options_.loop_final_passes; ++pass) {
+    int closed = 0;
+    for (int q = 0; q < size_; ++q) closed += closeLoops(q);
+    if (closed == 0) break;
+    const int iterations = stats_.solver_iterations;
+    const double initial_cost = stats_.initial_cost;
+    s = solve();
+    if (!s) return s;
+    stats_.solver_iterations += iterations;
+    stats_.initial_cost = initial_cost;
+  }
+  return s;
+}
+
+int ScanGraphAligner::closeLoops(int q) {
+  const int last = q - options_.loop_min_index_gap;
+  if (last < 0 || options_.loop_candidates_per_node == 0) return 0;
+  const Pose2 pq = alignedPose(q);
+  candidates_.clear();
+  for (int j = 0; j <= last; ++j) {
+    const Node& n = nodes_[static_cast<std::size_t>(j)];
+    const double d = std::hypot(n.pose[0] - pq.x_m, n.pose[1] - pq.y_m);
+    if (d <= options_.loop_search_radius_m) candidates_.emplace_back(d, j);
+  }
+  std::sort(candidates_.begin(), candidates_.end());
+  int tried = 0, added = 0;
+  int chosen[50];
+  const Node& query = nodes_[static_cast<std::size_t>(q)];
+  for (const auto& c : candidates_) {
+    if (tried >= options_.loop_candidates_per_node) break;
+    const int j = c.second;
+    bool near_chosen = false;
+    for (int t = 0; t < tried; ++t) {
+      if (std::abs(chosen[t] - j) < options_.loop_candidate_spacing) near_chosen = true;
+    }
+    if (near_chosen) continue;
+    chosen[tried++] = j;
+    ++stats_.loop_candidates;
+    // Submap: the candidate and its neighbours (all older than the gap), in its frame.
+    const Pose2 pj = alignedPose(j);
+    int m = 0;
+    for (int i = std::max(0, j - options_.loop_submap_half_width);
+         i <= std::min(last, j + options_.loop_submap_half_width); ++i) {
+      submap_points_[static_cast<std::size_t>(m)] = &nodes_[static_cast<std::size_t>(i)].points;
+      submap_poses_[static_cast<std::size_t>(m)] = pj.between(alignedPose(i));
+      ++m;
+    }
+    correlative_->setReference(submap_points_.data(), submap_poses_.data(), m);
+    const CorrelativeResult cr =
+        correlative_->match(query.points, pj.between(pq), options_.loop_query_stride);
+    if (cr.score < options_.loop_min_score) continue;
+    icp_.setReference(nodes_[static_cast<std::size_t>(j)].points);
+    ++stats_.icp_attempts;
+    const IcpResult r = icp_.match(query.points, cr.T_reference_query);
+    if (!r.accepted) continue;
+    const Pose2 shift = cr.T_reference_query.between(r.T_reference_query);
+    if (std::hypot(shift.x_m, shift.y_m) > options_.loop_max_icp_shift_m ||
+        std::abs(shift.theta_rad) > options_.loop_max_icp_shift_rad) {
+      continue;
+    }
+    Eigen::Matrix3d information = options_.loop_information_factor * r.information;
+    information.diagonal().array() += 1e-6;
+    const Eigen::LLT<Eigen::Matrix3d> llt(information);
+    if (llt.info() != Eigen::Success) continue;
+    Edge e;
+    e.a = j;
+    e.b = q;
+    e.measurement = r.T_reference_query;
+    e.sqrt_information = llt.matrixU();
+    e.robust = true;
+    e.loop = true;
+    edges_.push_back(e);
+    ++stats_.icp_accepted;
+    ++stats_.loop_closures;
+    ++added;
+  }
+  return added;
+}
+
+Status ScanGraphAligner::alignBatch() {
+  // Odometry edges between consecutive stored scans.
+  for (int i = 0; i + 1 < size_; ++i) addOdometryEdge(i);
   // Round 1: scan matches between each node and its next few neighbours.
   for (int a = 0; a < size_; ++a) {
     icp_.setReference(nodes_[static_cast<std::size_t>(a)].points);
@@ -213,7 +354,11 @@ Status ScanGraphAligner::align() {
 Status ScanGraphAligner::solve() {
   ceres::Problem problem;
   for (const Edge& e : edges_) {
-    ceres::LossFunction* loss = e.robust ? new ceres::HuberLoss(options_.huber_delta) : nullptr;
+    ceres::LossFunction* loss =
+        e.loop
+            ? static_cast<ceres::LossFunction*>(new ceres::CauchyLoss(options_.loop_cauchy_scale))
+        : e.robust ? new ceres::HuberLoss(options_.huber_delta)
+                   : nullptr;
     problem.AddResidualBlock(createRelativePoseCostFunction(e.measurement, e.sqrt_information),
                              loss, nodes_[static_cast<std::size_t>(e.a)].pose,
                              nodes_[static_cast<std::size_t>(e.b)].pose);
@@ -236,6 +381,7 @@ Status ScanGraphAligner::solve() {
   solver_options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
+  ++stats_.solves;
   stats_.solver_iterations = static_cast<int>(summary.iterations.size());
   stats_.initial_cost = summary.initial_cost;
   stats_.final_cost = summary.final_cost;

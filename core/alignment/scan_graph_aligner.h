@@ -1,11 +1,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <ceres/cost_function.h>
 #include <Eigen/Core>
 
+#include "core/alignment/correlative_matcher.h"
 #include "core/alignment/point_to_line_icp.h"
 #include "core/scan/scan_store.h"
 #include "core/types/pose2.h"
@@ -79,6 +81,34 @@ struct ScanGraphAlignerOptions {
   double anchor_sigma_m = 0.5;
   double anchor_sigma_rad = 0.1;
   int solver_max_iterations = 50;
+  // Incremental mode (map building from a whole log): nodes enter the graph one by one, each
+  // scan-matched to its predecessors (the chained matches give its first estimate); every
+  // `chunk_nodes` nodes, each new node looks for loop closures among the nodes at least
+  // loop_min_index_gap older whose current estimates lie within loop_search_radius_m: up to
+  // loop_candidates_per_node of them (nearest first, loop_candidate_spacing indices apart),
+  // each found by a correlative search against a submap of the candidate and its
+  // loop_submap_half_width neighbours on either side, then refined by ICP; a closure is kept
+  // when the correlative score reaches loop_min_score, ICP passes its gate and stays within
+  // loop_max_icp_shift_m / _rad of the correlative pose. Closures get a Cauchy loss of scale
+  // loop_cauchy_scale. The graph is optimised after every chunk that closed a loop, and at the end.
+  bool incremental = false;
+  int chunk_nodes = 10;
+  int loop_min_index_gap = 30;
+  double loop_search_radius_m = 5.0;
+  int loop_candidates_per_node = 2;
+  int loop_candidate_spacing = 15;
+  int loop_submap_half_width = 3;
+  double loop_min_score = 0.5;
+  double loop_max_icp_shift_m = 0.3;
+  double loop_max_icp_shift_rad = 0.05;
+  double loop_cauchy_scale = 1.0;
+  // Loop-closure information = this factor × the ICP information (sequential edges: × 1).
+  double loop_information_factor = 1.0;
+  int loop_query_stride = 1;  // of the stored query points, every n-th is scored
+  // After the last node: passes in which every node searches closures again from the optimised
+  // estimates (each followed by an optimisation; stops early when a pass adds nothing).
+  int loop_final_passes = 1;
+  CorrelativeMatcherOptions correlative;
   Status validate() const;
 };
 
@@ -102,6 +132,7 @@ class ScanGraphAligner {
   Status load(const ScanStore& store);
   // Builds the graph and optimises it. kFailedPrecondition with fewer than 2 nodes, kInternal
   // when Ceres reports no usable solution (the poses then stay at their initial values).
+  // Batch or incremental (options.incremental), see the options.
   Status align();
 
   int size() const { return size_; }
@@ -121,6 +152,9 @@ class ScanGraphAligner {
     int odometry_edges = 0;
     int icp_attempts = 0;
     int icp_accepted = 0;
+    int loop_candidates = 0;  // incremental mode: correlative searches
+    int loop_closures = 0;    // of those, edges kept
+    int solves = 0;
     int solver_iterations = 0;
     double initial_cost = 0.0;
     double final_cost = 0.0;
@@ -141,15 +175,26 @@ class ScanGraphAligner {
     Pose2 measurement;
     Eigen::Matrix3d sqrt_information = Eigen::Matrix3d::Identity();
     bool robust = false;
+    bool loop = false;  // a loop closure (Cauchy loss) rather than a sequential match (Huber)
   };
 
-  void addIcpEdge(int a, int b);
+  void addOdometryEdge(int i);
+  // Matches node b against the reference set in icp_ (node a); true when an edge was added.
+  bool addIcpEdge(int a, int b);
+  Status alignBatch();
+  Status alignIncremental();
+  // Loop closures of node q against older nodes; returns the number of edges added.
+  int closeLoops(int q);
   Status solve();
 
   ScanGraphAlignerOptions options_;
   PointToLineIcp icp_;
   std::vector<Node> nodes_;
   std::vector<Edge> edges_;
+  std::unique_ptr<CorrelativeMatcher> correlative_;  // incremental mode only
+  std::vector<const OrientedPoints*> submap_points_;
+  std::vector<Pose2> submap_poses_;
+  std::vector<std::pair<double, int>> candidates_;
   int size_ = 0;
   Stats stats_;
 };
