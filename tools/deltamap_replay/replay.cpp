@@ -111,8 +111,16 @@ core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Po
   graph_options.capacity = nodes;
   graph_options.T_robot_laser = options.T_robot_laser;
   graph_options.fix_first_node = true;
-  graph_options.max_extra_pairs_per_node = 3;
-  graph_options.max_pair_distance_m = 4.0;
+  graph_options.incremental = true;
+  // Sequential matches in the log disagree with its corrected poses by ~9 mrad per step, as
+  // much as perturbed odometry: weak sequential edges, strong loop closures (5×) instead.
+  graph_options.icp.information_scale = 0.02;
+  graph_options.loop_information_factor = 5.0;
+  graph_options.loop_candidates_per_node = 2;
+  graph_options.loop_final_passes = 2;
+  graph_options.loop_query_stride = 2;
+  graph_options.correlative.window_m = 1.0;
+  graph_options.correlative.window_rad = 0.2;
   graph_options.solver_max_iterations = 100;
   if (auto s = graph_options.validate(); !s.isOk()) return s;
   core::ScanGraphAligner graph(graph_options);
