@@ -32,6 +32,8 @@ using core::Status;
 using core::TimestampUs;
 
 constexpr std::size_t kMaxTracePoints = 8192;  // per robot and trace, for the PNG
+// Deadline of the end-to-end score: a change seen by a robot must be in its map this soon.
+constexpr double kChangeDeadlineS = 60.0;
 
 Status ioError(const std::string& message) { return Status(core::StatusCode::kIoError, message); }
 
@@ -66,6 +68,7 @@ struct SimRobot {
   std::unique_ptr<RobotPeerLink> link;
   std::unique_ptr<RobotBrain> brain;
   ChangeObserver observer;
+  std::unique_ptr<ChangeMapScorer> scorer;  // seen changes in the map within the deadline
   core::Odometry last_odometry;
   std::int64_t laser_phase_steps = 0;
   std::FILE* csv = nullptr;
@@ -288,6 +291,10 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "distance_m" << YAML::Value << rr.distance_m;
     y << YAML::Key << "stall_events" << YAML::Value << rr.stall_events;
     y << YAML::Key << "changes_seen" << YAML::Value << rr.changes_seen;
+    y << YAML::Key << "changes_scored" << YAML::Value << rr.changes_scored;
+    y << YAML::Key << "changes_mapped_within_60s" << YAML::Value << rr.changes_mapped;
+    y << YAML::Key << "map_cells_changed" << YAML::Value << rr.cells_changed;
+    y << YAML::Key << "false_changes" << YAML::Value << rr.false_changes;
     y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
     y << YAML::EndMap;
   }
@@ -347,6 +354,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     r->clock = SimClock(core::secondsToUs(spec.clock_offset_s));
     r->link = std::make_unique<RobotPeerLink>(&network, i, &now_us);
     r->laser_phase_steps = (laser_every * i) / n;
+    r->scorer =
+        std::make_unique<ChangeMapScorer>(kChangeDeadlineS, scenario.time_map.forgetting_time_s);
     r->gt_trace.reserve(kMaxTracePoints + 1);
     r->est_trace.reserve(kMaxTracePoints + 1);
     r->last_pose = spec.start;
@@ -525,7 +534,17 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       r.drive->command(r.base.commandedV(), r.base.commandedW());
     }
     // 5. Records, scores, snapshots, progress.
-    if (step % record_every == 0) record(step);
+    if (step % record_every == 0) {
+      record(step);
+      for (auto& rp : robots) {
+        const core::OccupancyGrid* map = rp->brain->map();
+        const core::TimeMap* time_map = rp->brain->timeMap();
+        if (map == nullptr || time_map == nullptr || !map->geometry().sameAs(world.geometry()))
+          continue;
+        rp->scorer->check(now_us, rp->observer.seenAt(), forklift.log(), world.geometry(),
+                          world.truth(), *map, *time_map);
+      }
+    }
     if (step % accept_every == 0) scoreMaps(step);
     if (options.write_maps && snapshot_every > 0 && step % snapshot_every == 0 &&
         step != total_steps) {
@@ -564,6 +583,17 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   }
   s = writeFile(run_dir + "/changes_seen.csv", seen_csv);
   if (!s) return s;
+  std::string mapped_csv = "index,robot,seen_t_s,checked_t_s,agree,disagree,mapped\n";
+  for (auto& r : robots) {
+    for (const ChangeScore& cs : r->scorer->scores()) {
+      std::snprintf(line, sizeof(line), "%d,%s,%.2f,%.2f,%lld,%lld,%d\n", cs.change,
+                    r->spec.name.c_str(), cs.seen_s, cs.checked_s, static_cast<long long>(cs.agree),
+                    static_cast<long long>(cs.disagree), cs.mapped ? 1 : 0);
+      mapped_csv += line;
+    }
+  }
+  s = writeFile(run_dir + "/changes_mapped.csv", mapped_csv);
+  if (!s) return s;
   if (options.write_maps) {
     for (auto& r : robots) {
       s = saveRobotMaps(*r, run_dir, "");
@@ -599,6 +629,14 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     x.distance_m = r->distance_m;
     x.stall_events = r->stall_events;
     x.changes_seen = r->observer.seenCount();
+    x.changes_scored = static_cast<int>(r->scorer->scores().size());
+    x.changes_mapped = r->scorer->mappedCount();
+    if (const core::OccupancyGrid* map = r->brain->map();
+        map != nullptr && map->geometry().sameAs(world.geometry())) {
+      const FalseChangeCount f = countFalseChanges(*map, initial_truth, world.truth());
+      x.cells_changed = f.changed;
+      x.false_changes = f.false_changes;
+    }
     x.final_acceptance = r->last_acceptance;
     rr.robots.push_back(x);
   }

@@ -21,6 +21,10 @@ struct RobotRunResult {
   double distance_m = 0.0;  // ground-truth path length
   int stall_events = 0;
   int changes_seen = 0;
+  int changes_scored = 0;          // seen changes whose 60 s deadline passed within the run
+  int changes_mapped = 0;          // ... that were in the map, correctly, by then
+  std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
+  std::int64_t false_changes = 0;  // ... where the world did not change
   double final_acceptance = -1.0;  // -1: the brain keeps no map
 };
 

@@ -106,4 +106,73 @@ int ChangeObserver::seenCount() const {
   return n;
 }
 
+void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::TimestampUs>& seen_at,
+                            const std::vector<MapChange>& changes,
+                            const core::GridGeometry& geometry, const core::TriStateGrid& truth,
+                            const core::OccupancyGrid& map, const core::TimeMap& time_map) {
+  if (done_.size() < changes.size()) done_.resize(changes.size(), 0);
+  const double now_s = core::usToSeconds(now_us);
+  for (std::size_t c = 0; c < changes.size() && c < seen_at.size(); ++c) {
+    if (done_[c] || seen_at[c] < 0) continue;
+    const double seen_s = core::usToSeconds(seen_at[c]);
+    if (now_s < seen_s + deadline_s_) continue;
+    done_[c] = 1;
+    ChangeScore score;
+    score.change = static_cast<int>(c);
+    score.seen_s = seen_s;
+    score.checked_s = now_s;
+    const MapChange& ch = changes[c];
+    const double threshold =
+        std::exp(-(now_s - core::usToSeconds(ch.stamp_us)) / forgetting_time_s_);
+    const core::CellIndex lo = geometry.worldToCell(ch.area.x_m, ch.area.y_m);
+    const core::CellIndex hi =
+        geometry.worldToCell(ch.area.x_m + ch.area.w_m, ch.area.y_m + ch.area.h_m);
+    for (int cy = lo.cy - 1; cy <= hi.cy + 1; ++cy) {
+      for (int cx = lo.cx - 1; cx <= hi.cx + 1; ++cx) {
+        const core::CellIndex cell{cx, cy};
+        if (!geometry.contains(cell)) continue;
+        const std::int64_t i = geometry.linear(cell);
+        if (time_map.value(i) <= threshold) continue;  // not observed since the change
+        const core::CellState m = map.state(i);
+        if (m == core::CellState::kUnknown) continue;
+        const auto t = static_cast<core::CellState>(truth.cells[static_cast<std::size_t>(i)]);
+        if (m == t) {
+          ++score.agree;
+        } else {
+          ++score.disagree;
+        }
+      }
+    }
+    const std::int64_t n = score.agree + score.disagree;
+    score.mapped = n >= min_cells_ && double(score.agree) >= min_agreement_ * double(n);
+    scores_.push_back(score);
+  }
+}
+
+int ChangeMapScorer::mappedCount() const {
+  int n = 0;
+  for (const auto& s : scores_) n += s.mapped ? 1 : 0;
+  return n;
+}
+
+FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::TriStateGrid& m0,
+                                   const core::TriStateGrid& truth_now) {
+  FalseChangeCount out;
+  const std::int64_t n = map.geometry().cellCount();
+  if (static_cast<std::int64_t>(m0.cells.size()) != n ||
+      static_cast<std::int64_t>(truth_now.cells.size()) != n) {
+    return out;
+  }
+  for (std::int64_t i = 0; i < n; ++i) {
+    const auto s = static_cast<std::uint8_t>(map.state(i));
+    if (s == static_cast<std::uint8_t>(core::CellState::kUnknown)) continue;
+    if (s == m0.cells[static_cast<std::size_t>(i)]) continue;
+    ++out.changed;
+    if (truth_now.cells[static_cast<std::size_t>(i)] == m0.cells[static_cast<std::size_t>(i)]) {
+      ++out.false_changes;
+    }
+  }
+  return out;
+}
+
 }  // namespace deltamap::sim

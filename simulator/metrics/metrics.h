@@ -6,6 +6,7 @@
 
 #include "core/grid/acceptance_index.h"
 #include "core/grid/occupancy_grid.h"
+#include "core/grid/time_map.h"
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
@@ -77,5 +78,53 @@ class ChangeObserver {
   std::vector<Pending> pending_;
   std::vector<core::TimestampUs> seen_at_;
 };
+
+// Scores the paper's end-to-end claim for one robot: a change its laser saw is in its map,
+// correctly, within a deadline of being seen. At seen + deadline, the cells of the changed
+// slot (grown by one cell) that the robot observed after the change (its time-map value is
+// above exp(-(t - t_change) / C_t), i.e. a ray touched the cell since) are compared with the
+// ground truth; the change counts as mapped when at least min_agreement of at least min_cells
+// such cells agree. Cells the laser cannot see (a new container's interior) are not judged.
+struct ChangeScore {
+  int change = -1;
+  double seen_s = -1.0;
+  double checked_s = -1.0;
+  std::int64_t agree = 0;
+  std::int64_t disagree = 0;
+  bool mapped = false;
+};
+class ChangeMapScorer {
+ public:
+  ChangeMapScorer(double deadline_s, double forgetting_time_s, double min_agreement = 0.8,
+                  int min_cells = 4)
+      : deadline_s_(deadline_s),
+        forgetting_time_s_(forgetting_time_s),
+        min_agreement_(min_agreement),
+        min_cells_(min_cells) {}
+  // Scores every seen change whose deadline has passed (call often; cheap when nothing is due).
+  // seen_at: ChangeObserver::seenAt(); changes: the forklift's log; truth: current ground truth.
+  void check(core::TimestampUs now_us, const std::vector<core::TimestampUs>& seen_at,
+             const std::vector<MapChange>& changes, const core::GridGeometry& geometry,
+             const core::TriStateGrid& truth, const core::OccupancyGrid& map,
+             const core::TimeMap& time_map);
+  const std::vector<ChangeScore>& scores() const { return scores_; }
+  int mappedCount() const;
+
+ private:
+  double deadline_s_, forgetting_time_s_, min_agreement_;
+  int min_cells_;
+  std::vector<ChangeScore> scores_;  // one per scored change
+  std::vector<std::uint8_t> done_;   // per change index
+};
+
+// Cells a robot's map changed relative to M0, and how many of those did not change in the
+// world (false changes): the paper's "degradation" by Δ-mapping.
+struct FalseChangeCount {
+  std::int64_t changed = 0;        // map cells whose tri-state differs from M0
+  std::int64_t false_changes = 0;  // ... where the ground truth is the same as at t = 0
+  double ratio() const { return changed == 0 ? 0.0 : double(false_changes) / double(changed); }
+};
+FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::TriStateGrid& m0,
+                                   const core::TriStateGrid& truth_now);
 
 }  // namespace deltamap::sim

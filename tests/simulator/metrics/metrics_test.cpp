@@ -121,5 +121,86 @@ TEST(MetricsTest, MapAcceptanceAgainstGroundTruth) {
   EXPECT_NEAR(changed->index(), 1.0 - 100.0 / 1600.0, 1e-12);
 }
 
+// A 10 m x 10 m free world at 5 cm with one 1 m x 1 m slot at (4, 4).
+struct ScorerWorld {
+  core::GridGeometry g = *core::GridGeometry::create({0, 0, 0}, 0.05, 200, 200);
+  core::TriStateGrid truth{g, std::vector<std::uint8_t>(40000, 0)};
+  core::OccupancyGrid map{g, core::OccupancyGridOptions{}};
+  core::TimeMap time_map{g, core::TimeMapOptions{}};
+  MapChange change;
+  ScorerWorld() {
+    map.fromTriState(truth);
+    change.stamp_us = core::secondsToUs(100);
+    change.added = true;
+    change.area = {4.0, 4.0, 1.0, 1.0};
+  }
+  void paint(core::TriStateGrid* t, core::OccupancyGrid* m, bool occupied, bool touch) {
+    for (int cy = 80; cy < 100; ++cy)
+      for (int cx = 80; cx < 100; ++cx) {
+        const auto i = g.linear({cx, cy});
+        if (t) t->cells[i] = static_cast<std::uint8_t>(occupied ? 1 : 0);
+        if (m) m->setLogOdds(i, occupied ? m->options().clamp_max : m->options().clamp_min);
+        if (touch) time_map.touch(i);
+      }
+  }
+};
+
+TEST(ChangeMapScorerTest, ScoresSeenChangesAtTheDeadlineOnly) {
+  ScorerWorld w;
+  w.time_map.step(100.0);  // t = 100 s: the change happens
+  w.paint(&w.truth, nullptr, true, false);
+  std::vector<core::TimestampUs> seen = {core::secondsToUs(110)};
+  std::vector<MapChange> log = {w.change};
+  ChangeMapScorer scorer(60.0, w.time_map.options().forgetting_time_s);
+  scorer.check(core::secondsToUs(150), seen, log, w.g, w.truth, w.map, w.time_map);
+  EXPECT_TRUE(scorer.scores().empty());  // deadline not reached
+  // The robot observed the slot (time-map touched) but its map still says free: not mapped.
+  w.time_map.step(60.0);
+  w.paint(nullptr, nullptr, false, true);
+  scorer.check(core::secondsToUs(170), seen, log, w.g, w.truth, w.map, w.time_map);
+  ASSERT_EQ(scorer.scores().size(), 1u);
+  EXPECT_FALSE(scorer.scores()[0].mapped);
+  EXPECT_GT(scorer.scores()[0].disagree, 100);
+  // Scored once only.
+  scorer.check(core::secondsToUs(200), seen, log, w.g, w.truth, w.map, w.time_map);
+  EXPECT_EQ(scorer.scores().size(), 1u);
+}
+
+TEST(ChangeMapScorerTest, MappedWhenObservedCellsAgreeAndUnobservedAreNotJudged) {
+  ScorerWorld w;
+  w.time_map.step(100.0);
+  w.paint(&w.truth, &w.map, true, true);  // the map has the container, observed after it came
+  std::vector<core::TimestampUs> seen = {core::secondsToUs(105)};
+  ChangeMapScorer scorer(60.0, w.time_map.options().forgetting_time_s);
+  w.time_map.step(65.0);
+  scorer.check(core::secondsToUs(170), seen, {w.change}, w.g, w.truth, w.map, w.time_map);
+  ASSERT_EQ(scorer.scores().size(), 1u);
+  EXPECT_TRUE(scorer.scores()[0].mapped);
+  EXPECT_EQ(scorer.mappedCount(), 1);
+  // A change never seen is never scored; one seen but with nothing observed is not mapped.
+  ScorerWorld v;
+  v.time_map.step(100.0);
+  v.paint(&v.truth, &v.map, true, false);
+  v.time_map.step(400.0);  // t = 500 s, nothing observed since t = 0
+  ChangeMapScorer blind(60.0, v.time_map.options().forgetting_time_s);
+  blind.check(core::secondsToUs(500), {-1}, {v.change}, v.g, v.truth, v.map, v.time_map);
+  EXPECT_TRUE(blind.scores().empty());
+  blind.check(core::secondsToUs(500), {core::secondsToUs(110)}, {v.change}, v.g, v.truth, v.map,
+              v.time_map);
+  ASSERT_EQ(blind.scores().size(), 1u);
+  EXPECT_FALSE(blind.scores()[0].mapped);
+}
+
+TEST(FalseChangeTest, CountsMapChangesWhereTheWorldStayedTheSame) {
+  ScorerWorld w;
+  const core::TriStateGrid m0 = w.truth;
+  w.paint(&w.truth, &w.map, true, false);  // a real change, mapped: 400 cells
+  w.map.setLogOdds(w.g.linear({10, 10}), w.map.options().clamp_max);  // a false one
+  const FalseChangeCount f = countFalseChanges(w.map, m0, w.truth);
+  EXPECT_EQ(f.changed, 401);
+  EXPECT_EQ(f.false_changes, 1);
+  EXPECT_NEAR(f.ratio(), 1.0 / 401, 1e-12);
+}
+
 }  // namespace
 }  // namespace deltamap::sim
