@@ -41,11 +41,16 @@ test: build
 test-release: build
 	@scripts/run-tests.sh $(BUILD) release
 
-# ASan+UBSan over the whole suite except the tests labelled slow.
+# ASan+UBSan over the parsers, codecs, drivers and core (the default set keeps `make test` well
+# under 30 minutes on 2 cores); `make test-asan ASAN_TARGETS=all` builds and runs everything.
+ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_test \
+  delta_merge_test team_merge_test lms200_test hal_p2os_test serial_test hal_files_test \
+  hal_carmen_test checked_decode_test tile_batch_test lcmtypes_test daemon_config_test \
+  fuzz_replay_test
 test-asan: deps
 	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
-	@cmake --build $(BUILD_ASAN) -j $(JOBS)
+	@cmake --build $(BUILD_ASAN) -j $(JOBS) --target $(ASAN_TARGETS)
 	@scripts/run-tests.sh $(BUILD_ASAN) asan
 
 # TSan over the threaded parts (queues, serial ports, drivers against emulators, LCM HAL): the
