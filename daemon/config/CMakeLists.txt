@@ -3,3 +3,7 @@
 deltamap_library(deltamap_daemon_config
   SOURCES option_reader.cpp delta_mapper_config.cpp
   PUBLIC_DEPS deltamap_core_delta_mapper yaml-cpp)
+# The HAL section is separate so the simulator does not pull the device drivers in.
+deltamap_library(deltamap_daemon_hal_config
+  SOURCES hal_config.cpp
+  PUBLIC_DEPS deltamap_daemon_config deltamap_hal_backends)

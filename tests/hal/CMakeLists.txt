@@ -1,1 +1,1 @@
-deltamap_add_parts(serial lms200 p2os files carmen sim lcm)
+deltamap_add_parts(serial lms200 p2os files carmen sim lcm backends)

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "daemon/config/delta_mapper_config.h"
+#include "daemon/config/hal_config.h"
 
 namespace deltamap::daemon {
 namespace {
@@ -65,6 +66,33 @@ TEST(DeltaMapperConfigTest, ErrorsNameFileAndKey) {
     ASSERT_FALSE(s.isOk()) << c.yaml;
     EXPECT_NE(s.message().find("robot.yaml: "), std::string::npos) << s.message();
     EXPECT_NE(s.message().find(c.expect), std::string::npos) << s.message();
+  }
+}
+
+TEST(HalConfigTest, ChoosesBackendsByConfiguration) {
+  hal::HalConfig c;
+  const auto s = readHalConfig(
+      YAML::Load("{laser: serial, laser_port: /dev/ttyS3, laser_baud: 500000, "
+                 "laser_resolution_deg: 0.5, base: lcm, robot_id: 4, channel_prefix: SIM}"),
+      "r.yaml", &c);
+  ASSERT_TRUE(s.isOk()) << s.toString();
+  EXPECT_EQ(c.laser, hal::BackendKind::kSerial);
+  EXPECT_EQ(c.base, hal::BackendKind::kLcm);
+  EXPECT_EQ(c.laser_port, "/dev/ttyS3");
+  EXPECT_EQ(c.lms200.baud, 500000);
+  EXPECT_EQ(c.lms200.resolution_cdeg, 50);
+  EXPECT_EQ(c.lcm.robot_id, 4);
+  EXPECT_EQ(c.lcm.channel_prefix, "SIM");
+}
+
+TEST(HalConfigTest, RefusesBadBackendsAndRates) {
+  const char* bad[] = {"{laser: usb}", "{laser_units: inch}", "{laser_baud: 1200}",
+                       "{laser_resolution_deg: 0.25, laser_angle_deg: 180}", "{lasr: serial}"};
+  for (const char* yaml : bad) {
+    hal::HalConfig c;
+    const auto s = readHalConfig(YAML::Load(yaml), "r.yaml", &c);
+    EXPECT_FALSE(s.isOk()) << yaml;
+    EXPECT_NE(s.message().find("r.yaml"), std::string::npos) << s.message();
   }
 }
 
