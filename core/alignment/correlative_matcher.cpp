@@ -116,6 +116,7 @@ CorrelativeResult CorrelativeMatcher::match(const OrientedPoints& query, const P
         if (sum > best_sum) {
           best_sum = sum;
           best.T_reference_query = {guess.x_m + tx * res, guess.y_m + ty * res, normalizeAngle(th)};
+          best.on_border = a == -wa || a == wa || tx == -wt || tx == wt || ty == -wt || ty == wt;
         }
       }
     }

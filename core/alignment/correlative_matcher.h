@@ -23,6 +23,9 @@ struct CorrelativeMatcherOptions {
 struct CorrelativeResult {
   Pose2 T_reference_query;
   double score = 0.0;  // mean kernel value of the query points at the best pose, in [0, 1]
+  // The best pose lies on the window's border: the true optimum may lie outside, or the
+  // match is degenerate (e.g. along a corridor) and the score kept rising to the border.
+  bool on_border = false;
 };
 
 // Brute-force correlative scan matcher (Olson 2009, single resolution): the reference points are

@@ -205,7 +205,7 @@ Status ScanGraphAligner::alignIncremental() {
     };
     set(alignedPose(k - 1).compose(edges_.back().measurement));
     // Sequential matches; the one with the predecessor chains the first estimate.
-    for (int a = k - 1; a >= std::max(0, k - std::max(1, options_.sequential_neighbours)); --a) {
+    for (int a = k - 1; a >= std::max(0, k - options_.sequential_neighbours); --a) {
       icp_.setReference(nodes_[static_cast<std::size_t>(a)].points);
       if (addIcpEdge(a, k) && a == k - 1) {
         set(alignedPose(k - 1).compose(edges_.back().measurement));
@@ -275,7 +275,7 @@ int ScanGraphAligner::closeLoops(int q) {
     correlative_->setReference(submap_points_.data(), submap_poses_.data(), m);
     const CorrelativeResult cr =
         correlative_->match(query.points, pj.between(pq), options_.loop_query_stride);
-    if (cr.score < options_.loop_min_score) continue;
+    if (cr.score < options_.loop_min_score || cr.on_border) continue;
     icp_.setReference(nodes_[static_cast<std::size_t>(j)].points);
     ++stats_.icp_attempts;
     const IcpResult r = icp_.match(query.points, cr.T_reference_query);

@@ -88,7 +88,8 @@ struct ScanGraphAlignerOptions {
   // loop_candidates_per_node of them (nearest first, loop_candidate_spacing indices apart),
   // each found by a correlative search against a submap of the candidate and its
   // loop_submap_half_width neighbours on either side, then refined by ICP; a closure is kept
-  // when the correlative score reaches loop_min_score, ICP passes its gate and stays within
+  // when the correlative score reaches loop_min_score at a pose inside (not on the border of)
+  // the search window, ICP passes its gate and stays within
   // loop_max_icp_shift_m / _rad of the correlative pose. Closures get a Cauchy loss of scale
   // loop_cauchy_scale. The graph is optimised after every chunk that closed a loop, and at the end.
   bool incremental = false;

@@ -119,8 +119,9 @@ core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Po
   graph_options.loop_candidates_per_node = 2;
   graph_options.loop_final_passes = 2;
   graph_options.loop_query_stride = 2;
-  graph_options.correlative.window_m = 1.0;
-  graph_options.correlative.window_rad = 0.2;
+  graph_options.correlative.window_m = 1.3;
+  graph_options.correlative.window_rad = 0.25;
+  graph_options.correlative.angle_step_rad = 0.02;
   graph_options.solver_max_iterations = 100;
   if (auto s = graph_options.validate(); !s.isOk()) return s;
   core::ScanGraphAligner graph(graph_options);

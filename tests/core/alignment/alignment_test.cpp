@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Eigenvalues>
 
+#include "core/alignment/correlative_matcher.h"
 #include "core/alignment/delta_map_renderer.h"
 #include "core/alignment/point_to_line_icp.h"
 #include "core/alignment/scan_graph_aligner.h"
@@ -280,6 +281,127 @@ TEST(ScanGraphAlignerTest, AlignedPosesAtLeastThreeTimesBetterThanOdometryOver10
     ++runs;
   }
   EXPECT_EQ(runs, 3);
+}
+
+TEST(CorrelativeMatcherTest, FindsTheBasinWhereIcpAloneFails) {
+  const std::vector<Box> world = testing::warehouseBoxes();
+  std::mt19937 rng(41);
+  // Reference at a corridor junction, query 0.6 m / 0.1 rad away; the guess is off by
+  // 1.1 m and 0.25 rad, far outside ICP's 0.3 m correspondence gate.
+  const Pose2 reference{17.5, 17.0, 0.3}, query{17.9, 17.45, 0.4};
+  OrientedPoints ref_points, query_points;
+  ref_points.fromScan(scanAt(world, reference, &rng), Pose2{}, 1, 0.25);
+  query_points.fromScan(scanAt(world, query, &rng), Pose2{}, 1, 0.25);
+  const Pose2 truth = reference.between(query);
+  const Pose2 guess{truth.x_m + 0.8, truth.y_m - 0.8, truth.theta_rad - 0.25};
+  PointToLineIcp icp{IcpOptions()};
+  icp.setReference(ref_points);
+  const IcpResult direct = icp.match(query_points, guess);
+  EXPECT_GT(translationError(direct.T_reference_query, truth), 0.1);
+
+  CorrelativeMatcherOptions o;
+  ASSERT_TRUE(o.validate().isOk());
+  CorrelativeMatcher matcher(o);
+  const OrientedPoints* sets[] = {&ref_points};
+  const Pose2 frames[] = {Pose2{}};
+  matcher.setReference(sets, frames, 1);
+  long allocations = 0;
+  CorrelativeResult c;
+  {
+    testing::AllocationCounter counter;
+    c = matcher.match(query_points, guess, 2);
+    allocations = counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_LT(translationError(c.T_reference_query, truth), 0.1);
+  EXPECT_LT(std::abs(normalizeAngle(c.T_reference_query.theta_rad - truth.theta_rad)), 0.02);
+  EXPECT_GT(c.score, 0.6);
+  const IcpResult refined = icp.match(query_points, c.T_reference_query);
+  EXPECT_TRUE(refined.accepted);
+  EXPECT_LT(translationError(refined.T_reference_query, truth), 0.02);
+  // A query from elsewhere scores low at its best pose.
+  OrientedPoints elsewhere;
+  elsewhere.fromScan(scanAt(world, Pose2{2.5, 30.0, -1.2}, &rng), Pose2{}, 1, 0.25);
+  EXPECT_LT(matcher.match(elsewhere, guess, 2).score, c.score - 0.3);
+
+  o.window_m = -1.0;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
+// Nodes every 0.2 m around the loop of the warehouse, with drifting odometry; the robot returns
+// to its start and drives the first 6 m again, where the only thing that can correct the drift
+// is a loop closure.
+struct LoopRun {
+  double end_error_m = 0.0;  // position error of the last node (back at the start)
+  double rms_error_m = 0.0;  // gauge-free RMS over all nodes
+  double odometry_end_error_m = 0.0;
+  int loop_closures = 0;
+};
+
+LoopRun runSyntheticLoop(const ScanGraphAlignerOptions& options, unsigned seed) {
+  const std::vector<Box> world = testing::warehouseBoxes();
+  std::vector<Pose2> fine = testing::loopTrajectory(0.05);
+  const double from = fine.back().theta_rad;
+  for (int i = 1; i <= 9; ++i) fine.push_back({2.5, 2.5, normalizeAngle(from - from * i / 9.0)});
+  for (double x = 2.55; x < 8.5; x += 0.05) fine.push_back({x, 2.5, 0.0});
+  testing::OdometryNoise noise;
+  noise.rotation_bias_per_m = 0.0015;  // drifts ~0.1 rad and ~1 m over the 60 m loop
+  noise.rotation_sigma_per_sqrt_m = 0.005;
+  noise.translation_sigma_per_sqrt_m = 0.01;
+  noise.lateral_sigma_per_sqrt_m = 0.005;
+  std::mt19937 rng(seed);
+  std::vector<Pose2> truth;
+  ScanGraphAligner aligner(options);
+  Pose2 odom = fine[0];
+  for (std::size_t k = 0; k < fine.size(); ++k) {
+    if (k > 0) odom = odom.compose(testing::noisyDelta(fine[k - 1].between(fine[k]), noise, &rng));
+    if (k % 4 != 0 && k + 1 != fine.size()) continue;
+    truth.push_back(fine[k]);
+    const Scan scan = scanAt(world, fine[k].compose(options.T_robot_laser), &rng);
+    EXPECT_TRUE(aligner.addScan(odom, odom, scan).isOk());
+  }
+  EXPECT_TRUE(aligner.align().isOk());
+  LoopRun run;
+  std::vector<Pose2> aligned;
+  for (int i = 0; i < aligner.size(); ++i) aligned.push_back(aligner.alignedPose(i));
+  const int last = aligner.size() - 1;
+  run.end_error_m = translationError(aligned.back(), truth.back());
+  run.odometry_end_error_m = translationError(aligner.odometryPose(last), truth.back());
+  run.rms_error_m = gaugeFreeRmsError(aligned, truth);
+  run.loop_closures = aligner.stats().loop_closures;
+  return run;
+}
+
+TEST(ScanGraphAlignerTest, IncrementalLoopClosureCorrectsDriftOnASyntheticLoop) {
+  ScanGraphAlignerOptions o;
+  o.capacity = 500;
+  o.T_robot_laser = Pose2{0.15, 0.0, 0.0};
+  o.incremental = true;
+  o.sequential_neighbours = 0;  // odometry only between consecutive nodes: drift stays
+  o.loop_final_passes = 1;
+  o.loop_query_stride = 2;
+  o.correlative.window_m = 1.5;
+  o.correlative.window_rad = 0.2;
+  ASSERT_TRUE(o.validate().isOk());
+  ScanGraphAlignerOptions without = o;
+  without.loop_candidates_per_node = 0;
+  o.loop_search_radius_m = 3.0;
+  for (const unsigned seed : {51u}) {
+    const LoopRun closed = runSyntheticLoop(o, seed);
+    const LoopRun open = runSyntheticLoop(without, seed);
+    std::printf(
+        "seed %u: end of loop error odometry %.3f m, no closure %.3f m, with %d closures "
+        "%.3f m; gauge-free RMS %.3f -> %.3f m\n",
+        seed, closed.odometry_end_error_m, open.end_error_m, closed.loop_closures,
+        closed.end_error_m, open.rms_error_m, closed.rms_error_m);
+    EXPECT_GT(open.end_error_m, 0.5);  // the drift is real
+    EXPECT_EQ(open.loop_closures, 0);
+    EXPECT_GT(closed.loop_closures, 10);
+    EXPECT_LT(closed.end_error_m, 0.1);
+    EXPECT_LT(closed.end_error_m, open.end_error_m / 4.0);
+    // Between the closures only odometry links the nodes: the middle of the loop improves less.
+    EXPECT_LT(closed.rms_error_m, open.rms_error_m * 0.5);
+  }
 }
 
 TEST(ScanGraphAlignerTest, LoadsAScanStore) {
