@@ -7,6 +7,7 @@
 #include <random>
 #include <vector>
 
+#include "core/alignment/correlative_matcher.h"
 #include "core/alignment/delta_map_renderer.h"
 #include "core/alignment/scan_graph_aligner.h"
 #include "core/matching/likelihood_field.h"
@@ -172,6 +173,37 @@ void BM_PointToLineIcp(benchmark::State& state) {
   state.counters["iterations"] = static_cast<double>(iterations) / std::max(1, runs);
 }
 BENCHMARK(BM_PointToLineIcp)->Unit(benchmark::kMicrosecond);
+
+// One loop-closure search as build-map runs it: a 7-scan submap rasterised, then a correlative
+// search over ±1.3 m × ±0.25 rad (0.1 m, 0.02 rad steps) with every other query point.
+void BM_CorrelativeLoopSearch(benchmark::State& state) {
+  const Episode& e = episode();
+  IcpOptions icp;
+  std::vector<OrientedPoints> points(e.scans.size());
+  for (std::size_t i = 0; i < e.scans.size(); ++i) {
+    points[i].fromScan(e.scans[i], Pose2{}, icp.point_stride, icp.normal_neighbour_distance_m);
+  }
+  CorrelativeMatcherOptions o;
+  o.window_m = 1.3;
+  o.window_rad = 0.25;
+  o.angle_step_rad = 0.02;
+  CorrelativeMatcher matcher(o);
+  const OrientedPoints* sets[7];
+  Pose2 frames[7];
+  for (int k = 0; k < 7; ++k) {
+    sets[k] = &points[static_cast<std::size_t>(k)];
+    frames[k] = e.odometry[3].between(e.odometry[static_cast<std::size_t>(k)]);
+  }
+  double score = 0.0;
+  for (auto _ : state) {
+    matcher.setReference(sets, frames, 7);
+    const CorrelativeResult r = matcher.match(points[10], e.odometry[3].between(e.odometry[10]), 2);
+    score = r.score;
+    benchmark::DoNotOptimize(r.T_reference_query.x_m);
+  }
+  state.counters["score"] = score;
+}
+BENCHMARK(BM_CorrelativeLoopSearch)->Unit(benchmark::kMillisecond);
 
 void BM_ScanGraphAlign100Scans(benchmark::State& state) {
   const Episode& e = episode();
