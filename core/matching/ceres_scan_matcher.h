@@ -108,10 +108,13 @@ ceres::CostFunction* createPosePriorCostFunction(const Pose2& prior, double tran
 // Weights and limits of the scan-to-map least-squares problem.
 struct CeresScanMatcherOptions {
   double occupied_space_weight = 10.0;  // per metre of distance, all endpoints (divided by √n)
-  double translation_weight = 1.0;      // regulariser toward the prior, per metre
-  double rotation_weight = 1.0;         // regulariser toward the prior, per radian
-  int max_iterations = 5;               // Levenberg–Marquardt iterations per match
-  double near_distance_m = 0.10;        // an endpoint this close to an occupied cell is "near"
+  // Regulariser toward the odometry prediction, per metre. Strong enough that along a corridor
+  // (no constraint from the walls) a changed container face cannot drag the pose: at 1.0 the
+  // single-robot 3000 s run lost track at t = 2200 s (mean error 7.5 m), at 8.0 it holds 5 cm.
+  double translation_weight = 8.0;
+  double rotation_weight = 1.0;   // regulariser toward the prior, per radian
+  int max_iterations = 5;         // Levenberg–Marquardt iterations per match
+  double near_distance_m = 0.10;  // an endpoint this close to an occupied cell is "near"
   // true: solve with ceres::Problem / ceres::Solve (reference path, allocates per match);
   // false: ceres::TinySolver on fixed-size buffers (real-time path, allocation-free).
   bool use_ceres_problem = false;
