@@ -13,10 +13,10 @@ enum class StatusCode {
   kOutOfRange,       // a size or index exceeds a configured limit
   kNotFound,         // a file, key or device is missing
   kFailedPrecondition,
-  kIoError,       // the outside world failed (file, device)
-  kTimeout,       // nothing arrived in time
-  kDataLoss,      // checksum / CRC failure, truncated data
-  kUnavailable,   // a device or peer does not answer
+  kIoError,      // the outside world failed (file, device)
+  kTimeout,      // nothing arrived in time
+  kDataLoss,     // checksum / CRC failure, truncated data
+  kUnavailable,  // a device or peer does not answer
   kInternal,
 };
 
@@ -57,7 +57,7 @@ inline Status dataLoss(std::string message) {
 template <typename T>
 class Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {}  // NOLINT: implicit by design
 
   bool isOk() const { return value_.has_value(); }
