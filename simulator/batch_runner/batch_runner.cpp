@@ -85,6 +85,9 @@ struct SimRobot {
   bool was_stalled = false;
   double last_acceptance = -1.0;
   core::Pose2 last_pose;
+  // (t_s, value) every acceptance period, for plots.png (bounded by duration / period).
+  std::vector<cv::Point2d> error_series;
+  std::vector<cv::Point2d> acceptance_series;
 };
 
 // Collision test for one robot: the world's occupied cells and the other robots' disks.
@@ -209,6 +212,72 @@ Status saveRobotMaps(const SimRobot& r, const std::string& dir, const std::strin
 
 // The world (static part black, containers green as in the paper's Fig. 4) with every robot's
 // ground-truth trace (solid) and estimated trace (thin), start (circle) and end (disk).
+// One panel of plots.png: each robot's series as a line, axes with a few ticks, a legend.
+void drawPanel(cv::Mat* img, const cv::Rect& area, const std::string& title,
+               const std::vector<std::unique_ptr<SimRobot>>& robots,
+               std::vector<cv::Point2d> SimRobot::*series, double t_max) {
+  double y_min = 1e300, y_max = -1e300;
+  for (const auto& r : robots) {
+    for (const auto& p : (*r).*series) {
+      y_min = std::min(y_min, p.y);
+      y_max = std::max(y_max, p.y);
+    }
+  }
+  if (y_min > y_max) return;
+  if (y_max - y_min < 1e-6) y_max = y_min + 1e-3;
+  const double pad = 0.05 * (y_max - y_min);
+  y_min -= pad;
+  y_max += pad;
+  const int left = area.x + 70, right = area.x + area.width - 20;
+  const int top = area.y + 30, bottom = area.y + area.height - 40;
+  const cv::Scalar ink(40, 40, 40);
+  cv::rectangle(*img, cv::Point(left, top), cv::Point(right, bottom), ink, 1);
+  cv::putText(*img, title, cv::Point(left, top - 10), cv::FONT_HERSHEY_SIMPLEX, 0.55, ink, 1,
+              cv::LINE_AA);
+  auto X = [&](double t) { return left + static_cast<int>((right - left) * t / t_max); };
+  auto Y = [&](double v) {
+    return bottom - static_cast<int>((bottom - top) * (v - y_min) / (y_max - y_min));
+  };
+  char label[64];
+  for (int k = 0; k <= 4; ++k) {
+    const double v = y_min + (y_max - y_min) * k / 4.0;
+    std::snprintf(label, sizeof(label), "%.3g", v);
+    cv::putText(*img, label, cv::Point(area.x + 5, Y(v) + 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, ink, 1,
+                cv::LINE_AA);
+    const double t = t_max * k / 4.0;
+    std::snprintf(label, sizeof(label), "%.0f s", t);
+    cv::putText(*img, label, cv::Point(X(t) - 20, bottom + 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, ink,
+                1, cv::LINE_AA);
+  }
+  static const cv::Scalar colours[] = {
+      {200, 60, 30}, {30, 150, 30}, {30, 60, 200}, {150, 30, 150}, {30, 150, 150}};
+  int index = 0;
+  for (const auto& r : robots) {
+    const cv::Scalar c = colours[index % 5];
+    const auto& pts = (*r).*series;
+    for (std::size_t k = 1; k < pts.size(); ++k) {
+      cv::line(*img, cv::Point(X(pts[k - 1].x), Y(pts[k - 1].y)),
+               cv::Point(X(pts[k].x), Y(pts[k].y)), c, 2, cv::LINE_AA);
+    }
+    cv::putText(*img, r->spec.name, cv::Point(right - 60, top + 20 + 18 * index),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, c, 1, cv::LINE_AA);
+    ++index;
+  }
+}
+
+// plots.png: localization error (eq. 4) and acceptance index against the ground truth over time.
+Status savePlotsPng(const std::vector<std::unique_ptr<SimRobot>>& robots, double t_max,
+                    const std::string& path) {
+  cv::Mat img(600, 900, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double t = std::max(t_max, 1.0);
+  drawPanel(&img, cv::Rect(0, 0, 900, 300), "localization error [m] (eq. 4)", robots,
+            &SimRobot::error_series, t);
+  drawPanel(&img, cv::Rect(0, 300, 900, 300), "acceptance index vs ground truth", robots,
+            &SimRobot::acceptance_series, t);
+  if (!cv::imwrite(path, img)) return ioError("cannot write " + path);
+  return Status::ok();
+}
+
 Status saveTracesPng(const World& world, const std::vector<std::unique_ptr<SimRobot>>& robots,
                      double scale, const std::string& path) {
   const core::GridGeometry& g = world.geometry();
@@ -453,6 +522,9 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       auto acc = mapAcceptance(*map, world.truth(), &scratch);
       if (!acc) continue;
       rp->last_acceptance = acc->index();
+      rp->acceptance_series.emplace_back(t_s, acc->index());
+      rp->error_series.emplace_back(
+          t_s, localizationError(rp->drive->state().pose, rp->brain->estimatedPose()));
       if (series != nullptr) series->acceptance.add(k, t_s, acc->index());
       std::snprintf(line, sizeof(line), "%.2f,%s,%lld,%lld,%.6f\n", t_s, rp->spec.name.c_str(),
                     static_cast<long long>(acc->agree), static_cast<long long>(acc->disagree),
@@ -607,6 +679,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     s = hal::saveRosMap(run_dir + "/world_initial.yaml", truthToProbability(initial_truth));
     if (!s) return s;
     s = saveTracesPng(world, robots, scenario.trace_png_scale, run_dir + "/traces.png");
+    if (!s) return s;
+    s = savePlotsPng(robots, core::usToSeconds(now_us), run_dir + "/plots.png");
     if (!s) return s;
   }
 
