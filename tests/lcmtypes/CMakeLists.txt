@@ -14,7 +14,7 @@ set_target_properties(lcmtypes_write_samples PROPERTIES
 set(_lcm_samples_dir ${CMAKE_CURRENT_BINARY_DIR}/samples)
 add_test(NAME lcmtypes_write_samples
   COMMAND $<TARGET_FILE:lcmtypes_write_samples> ${_lcm_samples_dir})
-set_tests_properties(lcmtypes_write_samples PROPERTIES FIXTURES_SETUP lcm_samples LABELS lcmtypes)
+set_tests_properties(lcmtypes_write_samples PROPERTIES FIXTURES_SETUP lcm_samples LABELS "lcmtypes;integration")
 
 # The Debian python (the lcm-gen Python code needs only the standard library).
 find_program(DELTAMAP_SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -23,7 +23,7 @@ if(DELTAMAP_SYSTEM_PYTHON)
     COMMAND ${DELTAMAP_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_roundtrip_test.py
             ${DELTAMAP_LCM_PYTHON_DIR} ${_lcm_samples_dir})
   set_tests_properties(lcmtypes_python_roundtrip PROPERTIES
-    FIXTURES_REQUIRED lcm_samples LABELS lcmtypes TIMEOUT 60)
+    FIXTURES_REQUIRED lcm_samples LABELS "lcmtypes;integration" TIMEOUT 60)
 endif()
 
 if(TARGET deltamap_lcmtypes_jar AND Java_JAVA_EXECUTABLE)
@@ -32,7 +32,7 @@ if(TARGET deltamap_lcmtypes_jar AND Java_JAVA_EXECUTABLE)
             ${CMAKE_CURRENT_SOURCE_DIR}/LoadTypes.java ${DELTAMAP_LCMTYPES_JAR}
             ${_lcm_samples_dir})
   set_tests_properties(lcmtypes_java_load PROPERTIES
-    FIXTURES_REQUIRED lcm_samples LABELS lcmtypes TIMEOUT 120)
+    FIXTURES_REQUIRED lcm_samples LABELS "lcmtypes;integration" TIMEOUT 120)
 endif()
 
 # tools/lcm-spy under a virtual X server, in a private network namespace (needs root for
@@ -44,7 +44,7 @@ if(TARGET deltamap_lcmtypes_jar AND DELTAMAP_XVFB_RUN AND DELTAMAP_UNSHARE)
   add_test(NAME lcmtypes_lcm_spy_starts
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm_spy_test.sh ${PROJECT_SOURCE_DIR}
             ${DELTAMAP_LCMTYPES_JAR} ${_lcm_type_count})
-  set_tests_properties(lcmtypes_lcm_spy_starts PROPERTIES LABELS lcmtypes TIMEOUT 120)
+  set_tests_properties(lcmtypes_lcm_spy_starts PROPERTIES LABELS "lcmtypes;integration" TIMEOUT 120)
 else()
   message(STATUS "deltamap: xvfb-run or unshare missing: lcm-spy start-up test not registered")
 endif()
