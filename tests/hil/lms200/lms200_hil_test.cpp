@@ -378,9 +378,11 @@ TEST(Lms200HilTest, EmulatorNaksBadCrcAndIgnoresWrongBaud) {
   RecordingSource source;
   auto emulator = sim::Lms200Emulator::create(&clock, &source, {});
   ASSERT_TRUE(emulator.isOk());
-  (*emulator)->start();
+  // Open (and so flush) the host side before the device powers on, or its power-on telegram
+  // can be sent before the port exists and be flushed away.
   auto port = hal::TermiosSerialPort::open((*emulator)->slavePath(), 9600);
   ASSERT_TRUE(port.isOk());
+  (*emulator)->start();
   // Power-on telegram 0x90 first (29 bytes on the wire, spec C2).
   std::vector<std::uint8_t> hello;
   std::uint8_t reply[64];
