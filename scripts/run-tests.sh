@@ -10,7 +10,7 @@ jobs=${CTEST_JOBS:-2}
 args=(--test-dir "$build" --output-on-failure -j "$jobs" --no-tests=error)
 case "$pass" in
   release) ;;
-  # Sanitizer passes build a subset of the test binaries: skip the others' placeholders.
+  # Sanitizer passes build a subset of the test binaries: skip the tests of the others.
   asan) args+=(-LE "slow|integration" -E _NOT_BUILT)
         export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
         export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} ;;

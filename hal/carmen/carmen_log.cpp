@@ -34,7 +34,7 @@ class Tokens {
   std::vector<std::string_view> tokens_;
 };
 
-bool toDouble(std::string_view s, double* out) {
+bool parseDouble(std::string_view s, double* out) {
   // std::from_chars for double is available in GCC 11+.
   const char* end = s.data() + s.size();
   auto r = std::from_chars(s.data(), end, *out);
@@ -53,7 +53,7 @@ core::Status bad(const std::string& what) { return core::invalidArgument(what); 
 bool readDoubles(const Tokens& t, std::size_t first, std::size_t count, double* out) {
   if (first + count > t.size()) return false;
   for (std::size_t k = 0; k < count; ++k) {
-    if (!toDouble(t[first + k], &out[k])) return false;
+    if (!parseDouble(t[first + k], &out[k])) return false;
   }
   return true;
 }
@@ -69,7 +69,7 @@ void fillScan(const Tokens& t, std::size_t first, int n, double angle_min, doubl
   for (int i = 0; i < n; ++i) {
     double r;
     // Scans hold floats: a reading beyond float range is as unusable as a non-number.
-    if (!toDouble(t[first + static_cast<std::size_t>(i)], &r) ||
+    if (!parseDouble(t[first + static_cast<std::size_t>(i)], &r) ||
         std::fabs(r) > static_cast<double>(std::numeric_limits<float>::max())) {
       *ok = false;
       return;
@@ -124,7 +124,7 @@ core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options
     if (!ok) return bad("FLASER: a range reading is not a finite number");
     double v[7];
     if (!readDoubles(t, 2 + static_cast<std::size_t>(n), 6, v) ||
-        !toDouble(t[8 + static_cast<std::size_t>(n)], &v[6])) {
+        !parseDouble(t[8 + static_cast<std::size_t>(n)], &v[6])) {
       return bad("FLASER: pose or timestamp is not a finite number");
     }
     record->kind = CarmenRecord::Kind::kLaser;
@@ -161,7 +161,7 @@ core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options
     if (!ok) return bad("ROBOTLASER1: a range reading is not a finite number");
     double v[6];
     double ts;
-    if (!readDoubles(t, tail, 6, v) || !toDouble(t[tail + 11], &ts)) {
+    if (!readDoubles(t, tail, 6, v) || !parseDouble(t[tail + 11], &ts)) {
       return bad("ROBOTLASER1: pose or timestamp is not a finite number");
     }
     record->kind = CarmenRecord::Kind::kLaser;

@@ -63,7 +63,7 @@ core::Result<YAML::Node> requiredScalar(const YAML::Node& doc, const char* key,
   return node;
 }
 
-core::Result<double> scalarToDouble(const YAML::Node& node, const std::string& what,
+core::Result<double> scalarAsDouble(const YAML::Node& node, const std::string& what,
                                     const std::string& yaml_path) {
   double v = 0.0;
   try {
@@ -83,7 +83,7 @@ core::Result<double> requiredDouble(const YAML::Node& doc, const char* key,
                                     const std::string& yaml_path) {
   core::Result<YAML::Node> node = requiredScalar(doc, key, yaml_path);
   if (!node) return node.status();
-  return scalarToDouble(*node, std::string("'") + key + "'", yaml_path);
+  return scalarAsDouble(*node, std::string("'") + key + "'", yaml_path);
 }
 
 core::Result<RosMapMetadata> parseDocument(const YAML::Node& doc, const std::string& yaml_path) {
@@ -124,7 +124,7 @@ core::Result<RosMapMetadata> parseDocument(const YAML::Node& doc, const std::str
       return core::invalidArgument(yaml_path + ": 'origin' must be a list of 3 numbers");
     }
     core::Result<double> v =
-        scalarToDouble(origin[i], "'origin' element " + std::to_string(i), yaml_path);
+        scalarAsDouble(origin[i], "'origin' element " + std::to_string(i), yaml_path);
     if (!v) return v.status();
     xyt[i] = *v;
   }

@@ -149,10 +149,10 @@ TEST(MapAlignerTest, RefusesWithAReasonWhenTheSpectrumIsFlat) {
   EXPECT_FALSE(r->accepted);
   EXPECT_NE(r->reason.find("rotation hypothesis"), std::string::npos) << r->reason;
   // A short wall fixes no pose either: refused for lack of wall support.
-  TriStateGrid stub = makeGrid({}, kRes, 40, 40, kFree);
-  for (int x = 10; x < 22; ++x) testing::setCell(&stub, x, 20, testing::kOcc);
-  for (int y = 20; y < 26; ++y) testing::setCell(&stub, 10, y, testing::kOcc);
-  const Result<AlignmentResult> r2 = MapAligner(MapAlignerOptions{}).align(map, stub);
+  TriStateGrid empty_map = makeGrid({}, kRes, 40, 40, kFree);
+  for (int x = 10; x < 22; ++x) testing::setCell(&empty_map, x, 20, testing::kOcc);
+  for (int y = 20; y < 26; ++y) testing::setCell(&empty_map, 10, y, testing::kOcc);
+  const Result<AlignmentResult> r2 = MapAligner(MapAlignerOptions{}).align(map, empty_map);
   ASSERT_TRUE(r2.isOk()) << r2.status().toString();
   EXPECT_FALSE(r2->accepted) << r2->reason;
 }
