@@ -212,8 +212,8 @@ std::string formatFlaserLine(const core::Scan& scan, const core::Pose2& laser_po
   return out.str();
 }
 
-std::string formatOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
-                           double timestamp_s) {
+std::string formatCarmenOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
+                                 double timestamp_s) {
   std::ostringstream out;
   out.precision(6);
   out << std::fixed << "ODOM " << pose.x_m << ' ' << pose.y_m << ' ' << pose.theta_rad << ' '

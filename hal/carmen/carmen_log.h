@@ -47,8 +47,8 @@ core::Status parseCarmenLine(std::string_view line, const CarmenOptions& options
 std::string formatFlaserLine(const core::Scan& scan, const core::Pose2& laser_pose,
                              const core::Pose2& robot_pose, double timestamp_s);
 // Formats an ODOM line.
-std::string formatOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
-                           double timestamp_s);
+std::string formatCarmenOdomLine(const core::Pose2& pose, double tv_mps, double rv_radps,
+                                 double timestamp_s);
 
 // Reads a CARMEN log (plain or gzip-compressed) record by record. Errors name file and line.
 class CarmenLogReader {

@@ -53,7 +53,8 @@ inline void fuzzCarmenLine(const std::uint8_t* data, std::size_t size) {
   const bool flaser = head == "FLASER " || head == "FLASER\t" || head == "FLASER\r";
   std::string again;
   if (record.kind == CarmenRecord::Kind::kOdometry) {
-    again = formatOdomLine(record.robot_pose, record.tv_mps, record.rv_radps, record.timestamp_s);
+    again =
+        formatCarmenOdomLine(record.robot_pose, record.tv_mps, record.rv_radps, record.timestamp_s);
   } else if (flaser) {
     again = formatFlaserLine(record.scan, record.laser_pose, record.robot_pose, record.timestamp_s);
   } else {

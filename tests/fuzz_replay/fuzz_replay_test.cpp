@@ -49,7 +49,7 @@ TEST(CarmenLineFuzzReplayTest, SeedsMutationsAndRandomLinesRunClean) {
   const std::vector<Bytes> seeds =
       seedsOf("carmen_line_fuzz",
               {toBytes(hal::formatFlaserLine(scan, {1.0, 2.0, 0.5}, {0.9, 2.1, 0.4}, 17.25)),
-               toBytes(hal::formatOdomLine({3.0, -1.0, 2.0}, 0.3, -0.2, 18.5))});
+               toBytes(hal::formatCarmenOdomLine({3.0, -1.0, 2.0}, 0.3, -0.2, 18.5))});
   const int runs = replay(seeds, 3000, 2000, 300, true, 11, hal::fuzzCarmenLine);
   EXPECT_GT(runs, 20000);
 }

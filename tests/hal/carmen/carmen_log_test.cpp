@@ -175,7 +175,7 @@ TEST(CarmenLogTest, FormattedLinesParseBack) {
   }
   EXPECT_NEAR(r.laser_pose.theta_rad, 0.5, 1e-6);
   EXPECT_NEAR(r.timestamp_s, 7.25, 1e-6);
-  ASSERT_TRUE(parseCarmenLine(formatOdomLine({3, 4, -0.5}, 0.3, 0.1, 9.5), o, &r).isOk());
+  ASSERT_TRUE(parseCarmenLine(formatCarmenOdomLine({3, 4, -0.5}, 0.3, 0.1, 9.5), o, &r).isOk());
   EXPECT_NEAR(r.robot_pose.x_m, 3.0, 1e-6);
   EXPECT_NEAR(r.tv_mps, 0.3, 1e-6);
 }

@@ -277,7 +277,7 @@ TEST(P2osHilTest, WatchdogStopsMotorsWhenKeepAliveStops) {
   EXPECT_EQ(rig.emulator_->counters().watchdog_expiries, expiries);
 }
 
-TEST(P2osHilTest, FlippedAndDroppedBytesAreCountedNeverCorruptOdometry) {
+TEST(P2osHilTest, FlippedAndDroppedBytesAreCountedAndNeverReachTheOdometry) {
   Rig rig;
   hal::P2osDriver& driver = rig.makeDriver();
   ASSERT_TRUE(driver.start().isOk());

@@ -29,7 +29,7 @@ std::string writeSimulatedLog(sim::World* world, const std::string& name) {
   core::Scan scan;
   auto emit = [&]() {
     laser.simulate(world->truth(), pose, nullptr, 0, core::secondsToUs(t), &scan);
-    out << hal::formatOdomLine(pose, 0.5, 0.0, t) << "\n";
+    out << hal::formatCarmenOdomLine(pose, 0.5, 0.0, t) << "\n";
     out << hal::formatFlaserLine(scan, pose.compose(laser.mount()), pose, t) << "\n";
     t += 0.1;
   };
