@@ -59,8 +59,6 @@ Status WorldServerOptions::validate() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-WorldMotionModel::WorldMotionModel(const core::Pose2& start) : start_(start), pose_(start) {}
-
 void WorldMotionModel::setWheelSpeeds(double left_mps, double right_mps) {
   std::lock_guard<std::mutex> lock(mutex_);
   cmd_left_mps_ = left_mps;
@@ -94,7 +92,7 @@ void WorldMotionModel::commandedWheelSpeeds(double* left_mps, double* right_mps)
 void WorldMotionModel::update(const core::Pose2& odometry_pose, double left_mps, double right_mps,
                               bool stalled) {
   std::lock_guard<std::mutex> lock(mutex_);
-  pose_ = start_.compose(odometry_pose);
+  pose_ = odometry_pose;
   left_mps_ = left_mps;
   right_mps_ = right_mps;
   stalled_ = stalled;
@@ -284,7 +282,7 @@ Status WorldServer::startSerial() {
   for (auto& r : robots_) {
     const TeamRobot& hw = team_->robot(r->index);
     r->ranges = std::make_unique<WorldRangeSource>();
-    r->motion = std::make_unique<WorldMotionModel>(hw.spec.start);
+    r->motion = std::make_unique<WorldMotionModel>();
     Lms200EmulatorOptions laser_options;
     laser_options.seed = static_cast<std::uint32_t>(r->id);
     laser_options.tx_lookahead_us = 20000;  // a loaded machine must not open inter-byte gaps
@@ -427,6 +425,7 @@ void WorldServer::serveRobot(int i) {
     if (team_->laserDue(i)) {
       team_->simulateScan(i, &scan_);
       r.ranges->update(scan_);
+      ++stats_.scans_published;
     }
     return;
   }

@@ -58,7 +58,7 @@ struct WorldServerStats {
   double achieved_speed = 0.0;  // simulated_s / wall_s
   double slipped_s = 0.0;       // wall seconds the pacer gave up on (machine too slow)
   std::uint64_t steps = 0;
-  std::uint64_t scans_published = 0;
+  std::uint64_t scans_published = 0;  // serial mode: scans handed to the LMS200 emulators
   std::uint64_t odometry_published = 0;
   std::uint64_t clock_published = 0;
   std::uint64_t publish_errors = 0;
@@ -66,13 +66,12 @@ struct WorldServerStats {
 };
 
 // The P2OS emulator's motion model for one simulated robot: commanded wheel speeds go to the
-// world server's CVODE base, the reported pose is the robot's firmware odometry (T_world_odom
-// of the start composed with it, so the SIP drifts as the scenario's encoders make it) and the
+// world server's CVODE base; the reported "world" pose is the robot's firmware odometry (its
+// odometry frame, so the SIP drifts as the scenario's encoders make it, as a real P2OS does);
 // wheel speeds and stall flag are the simulated base's. The world server steps the physics on
-// its own thread; advance() only records that the emulator's time moved. Thread-safe.
+// its own thread, so advance() does nothing. Thread-safe.
 class WorldMotionModel final : public P2osMotionModel {
  public:
-  explicit WorldMotionModel(const core::Pose2& start);
   void setWheelSpeeds(double left_mps, double right_mps) override;
   void advance(double dt_s) override;
   core::Pose2 pose() const override;
@@ -80,12 +79,11 @@ class WorldMotionModel final : public P2osMotionModel {
   bool stalled() const override;
   // World side: the newest commanded wheel speeds.
   void commandedWheelSpeeds(double* left_mps, double* right_mps) const;
-  // World side: the state after a physics step.
+  // World side: the state after a physics step (odometry_pose: firmware odometry).
   void update(const core::Pose2& odometry_pose, double left_mps, double right_mps, bool stalled);
 
  private:
   mutable std::mutex mutex_;
-  core::Pose2 start_;
   core::Pose2 pose_;
   double cmd_left_mps_ = 0.0, cmd_right_mps_ = 0.0;
   double left_mps_ = 0.0, right_mps_ = 0.0;

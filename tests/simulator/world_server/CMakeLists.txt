@@ -1,0 +1,7 @@
+# tests/simulator/world_server: TeamWorld and the world server over memq:// LCM (robot side from
+# hal/backends, as a daemon opens it) and over ptys with the real serial drivers.
+deltamap_test(world_server_test
+  SOURCES world_server_test.cpp
+  DEPS deltamap_simulator_world_server deltamap_hal_backends
+  LABELS simulator world_server hil threads
+  TIMEOUT 120)

@@ -1,0 +1,360 @@
+#include "simulator/world_server/world_server.h"
+
+#include <gtest/gtest.h>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hal/backends/backends.h"
+#include "hal/lcm/channels.h"
+#include "hal/lcm/lcm_handle_thread.h"
+#include "simulator/batch_runner/scenario.h"
+#include "simulator/world_server/team_world.h"
+
+namespace deltamap::sim {
+namespace {
+
+// Generous bounds on waiting for a message (they only bound a broken test; nothing asserts
+// on how long anything took).
+constexpr std::int64_t kWaitUs = 5000000;
+constexpr std::int64_t kSerialWaitUs = 20000000;
+
+Scenario demoScenario(int robots) {
+  auto s = loadScenarioFile(std::string(DELTAMAP_SOURCE_DIR) + "/config/demo.yaml");
+  EXPECT_TRUE(s.isOk()) << s.status().toString();
+  Scenario scenario = *s;
+  scenario.robots.resize(robots);
+  return scenario;
+}
+
+// Polls cond (real time, bounded) until it holds.
+template <typename Cond>
+bool eventually(Cond cond, std::int64_t timeout_us = kWaitUs) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::microseconds(timeout_us);
+  while (std::chrono::steady_clock::now() < end) {
+    if (cond()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return cond();
+}
+
+// The robot side of robot id over LCM, exactly as a daemon opens it (hal/backends).
+std::unique_ptr<hal::HalBackends> openLcmRobot(::lcm::LCM* lcm, int id, int timeout_ms = 500) {
+  hal::HalConfig config;
+  config.laser = config.base = hal::BackendKind::kLcm;
+  config.lcm.robot_id = id;
+  config.lcm.command_timeout_ms = timeout_ms;
+  auto b = hal::openBackends(config, lcm);
+  EXPECT_TRUE(b.isOk()) << b.status().toString();
+  return b.isOk() ? std::move(b).value() : nullptr;
+}
+
+// Takes scans until one stamped at least stamp_us arrives (the mailbox keeps the newest).
+core::Status scanStampedFrom(hal::LaserScanner* laser, core::TimestampUs stamp_us,
+                             core::Scan* scan) {
+  for (int k = 0; k < 100; ++k) {
+    core::Status s = laser->next(scan, kWaitUs);
+    if (!s.isOk()) return s;
+    if (scan->stamp_us >= stamp_us) return s;
+  }
+  return core::Status(core::StatusCode::kTimeout, "no scan that new");
+}
+
+core::Status odometryStampedFrom(hal::MobileBase* base, core::TimestampUs stamp_us,
+                                 core::Odometry* odometry) {
+  for (int k = 0; k < 100; ++k) {
+    core::Status s = base->next(odometry, kWaitUs);
+    if (!s.isOk()) return s;
+    if (odometry->stamp_us >= stamp_us) return s;
+  }
+  return core::Status(core::StatusCode::kTimeout, "no odometry that new");
+}
+
+void stepUntil(WorldServer* server, core::TimestampUs sim_us) {
+  while (server->simulationTimeUs() < sim_us) server->stepOnce();
+}
+
+TEST(TeamWorldTest, SameSeedSameTeamDifferentSeedOtherNoise) {
+  const Scenario scenario = demoScenario(2);
+  auto a = TeamWorld::create(scenario, 7);
+  auto b = TeamWorld::create(scenario, 7);
+  auto c = TeamWorld::create(scenario, 8);
+  ASSERT_TRUE(a.isOk() && b.isOk() && c.isOk());
+  core::Scan sa, sb, sc;
+  bool noise_differs = false;
+  MapChange change;
+  for (int k = 0; k < 300; ++k) {
+    for (TeamWorld* t : {a->get(), b->get(), c->get()}) {
+      t->command(0, 0.4, 0.1);
+      t->command(1, 0.3, -0.2);
+      t->step(&change);
+    }
+    if ((*a)->laserDue(0)) {
+      (*a)->simulateScan(0, &sa);
+      (*b)->simulateScan(0, &sb);
+      (*c)->simulateScan(0, &sc);
+      for (int i = 0; i < sa.beam_count; ++i) {
+        ASSERT_EQ(sa.ranges_m[i], sb.ranges_m[i]);
+        noise_differs = noise_differs || sa.ranges_m[i] != sc.ranges_m[i];
+      }
+      EXPECT_EQ(sa.stamp_us, (*a)->nowUs());
+    }
+  }
+  EXPECT_TRUE(noise_differs);
+  for (int i = 0; i < 2; ++i) {
+    const core::Pose2 pa = (*a)->robot(i).drive->state().pose;
+    const core::Pose2 pb = (*b)->robot(i).drive->state().pose;
+    EXPECT_EQ(pa.x_m, pb.x_m);
+    EXPECT_EQ(pa.y_m, pb.y_m);
+    EXPECT_EQ((*a)->odometrySample(i).pose.x_m, (*b)->odometrySample(i).pose.x_m);
+  }
+  EXPECT_GT((*a)->robot(0).drive->state().pose.x_m, scenario.robots[0].start.x_m + 0.5);
+}
+
+TEST(WorldServerTest, RefusesBadOptionsWithClearErrors) {
+  const Scenario scenario = demoScenario(1);
+  ::lcm::LCM lcm("memq://");
+  WorldServerOptions options;
+  options.serial = true;
+  options.speed = 4.0;
+  auto s = WorldServer::create(scenario, 1, options, &lcm);
+  ASSERT_FALSE(s.isOk());
+  EXPECT_NE(s.status().message().find("real time"), std::string::npos) << s.status().message();
+  options = WorldServerOptions();
+  options.speed = -1.0;
+  EXPECT_FALSE(WorldServer::create(scenario, 1, options, &lcm).isOk());
+  EXPECT_FALSE(WorldServer::create(scenario, 1, WorldServerOptions(), nullptr).isOk());
+  Scenario blocked = scenario;
+  blocked.robots[0].start = {10.0, 10.0, 0.0};  // inside a storage block
+  auto b = WorldServer::create(blocked, 1, WorldServerOptions(), &lcm);
+  ASSERT_FALSE(b.isOk());
+  EXPECT_NE(b.status().message().find("obstacle"), std::string::npos) << b.status().message();
+}
+
+TEST(WorldServerTest, ScansOdometryAndClockCarrySimulatedTime) {
+  Scenario scenario = demoScenario(2);
+  scenario.robots[1].clock_offset_s = 5.0;  // r2's local clock runs 5 s ahead
+  ::lcm::LCM lcm("memq://");
+  auto server = WorldServer::create(scenario, 1, WorldServerOptions(), &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  auto r1 = openLcmRobot(&lcm, 1);
+  auto r2 = openLcmRobot(&lcm, 2);
+  ASSERT_TRUE(r1 && r2);
+  hal::LcmHandleThread handler(&lcm);
+
+  // r1's first scan is due at 0.1 s, r2's (phase-shifted by half a period) at 0.05 s.
+  stepUntil(server->get(), 100000);
+  core::Scan scan;
+  ASSERT_TRUE(scanStampedFrom(r1->laser.get(), 0, &scan).isOk());
+  EXPECT_EQ(scan.stamp_us, 100000);
+  EXPECT_EQ(scan.beam_count, scenario.laser.beam_count);
+  int returns = 0;
+  for (int i = 0; i < scan.beam_count; ++i) returns += scan.hasReturn(i) ? 1 : 0;
+  EXPECT_GT(returns, scan.beam_count / 2);
+  ASSERT_TRUE(scanStampedFrom(r2->laser.get(), 0, &scan).isOk());
+  EXPECT_EQ(scan.stamp_us, 5000000 + 50000);
+  core::Odometry odometry;
+  ASSERT_TRUE(odometryStampedFrom(r1->base.get(), 0, &odometry).isOk());
+  EXPECT_EQ(odometry.stamp_us, 100000);
+  EXPECT_TRUE(r1->base->status().connected);
+  // The clock follows the world: LcmClock reads the simulated time after every step.
+  EXPECT_TRUE(eventually([&] { return r1->clock->now() == 100000; })) << r1->clock->now();
+  stepUntil(server->get(), 1230000);
+  EXPECT_TRUE(eventually([&] { return r1->clock->now() == 1230000; })) << r1->clock->now();
+  ASSERT_TRUE(scanStampedFrom(r1->laser.get(), 1200000, &scan).isOk());
+  EXPECT_EQ(scan.stamp_us, 1200000);
+  const WorldServerStats stats = (*server)->stats();
+  EXPECT_EQ(stats.steps, 123u);
+  EXPECT_EQ(stats.scans_published, 2u * 12u);
+  EXPECT_EQ(stats.publish_errors, 0u);
+}
+
+TEST(WorldServerTest, CommandedVelocityMovesTheRobotUntilTheWatchdogStopsIt) {
+  const Scenario scenario = demoScenario(2);
+  ::lcm::LCM lcm("memq://");
+  auto server = WorldServer::create(scenario, 1, WorldServerOptions(), &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  auto r1 = openLcmRobot(&lcm, 1, /*timeout_ms=*/2000);
+  ASSERT_TRUE(r1);
+  hal::LcmHandleThread handler(&lcm);
+
+  ASSERT_TRUE(r1->base->command(0.4, 0.0).isOk());
+  ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.accepted == 1; }));
+  const core::Pose2 start = world.truePose(0);
+  stepUntil(&world, 1900000);  // within the 2 s command timeout: driving forward (+x)
+  const core::Pose2 driving = world.truePose(0);
+  EXPECT_GT(driving.x_m - start.x_m, 0.3);
+  EXPECT_NEAR(driving.y_m, start.y_m, 0.05);
+  EXPECT_EQ(world.commandStats(0).watchdog_stops, 0u);
+  core::Odometry odometry;
+  ASSERT_TRUE(odometryStampedFrom(r1->base.get(), 1900000, &odometry).isOk());
+  EXPECT_NEAR(odometry.pose.x_m, driving.x_m - start.x_m, 0.05);  // firmware odometry drifts
+  EXPECT_GT(odometry.v_mps, 0.2);
+  // No further command: 2 s after the last one the base stops, and stays where it stopped.
+  stepUntil(&world, 3500000);
+  EXPECT_EQ(world.commandStats(0).watchdog_stops, 1u);
+  const core::Pose2 stopped = world.truePose(0);
+  EXPECT_GT(stopped.x_m, driving.x_m);
+  stepUntil(&world, 5000000);
+  EXPECT_NEAR(world.truePose(0).x_m, stopped.x_m, 1e-4);  // first-order lag: creeps to 0
+  EXPECT_EQ(world.team().robot(0).drive->commandLeft(), 0.0);
+  // The other robot never moved.
+  EXPECT_EQ(world.truePose(1).x_m, scenario.robots[1].start.x_m);
+  EXPECT_EQ(world.truePose(1).y_m, scenario.robots[1].start.y_m);
+}
+
+TEST(WorldServerTest, HostileCommandsAreCountedAndIgnored) {
+  const Scenario scenario = demoScenario(1);
+  ::lcm::LCM lcm("memq://");
+  auto server = WorldServer::create(scenario, 1, WorldServerOptions(), &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  hal::LcmHandleThread handler(&lcm);
+  const std::string channel = hal::simRobotChannel("SIM", 1, hal::kSimCmdVel);
+
+  deltamap::velocity_command_t m{};
+  m.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
+  m.header.sender_id = 1;
+  m.target_id = 1;
+  m.v_mps = 0.5;
+  m.timeout_ms = 1000;
+  m.enable_motors = true;
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(m.getEncodedSize()));
+  ASSERT_EQ(m.encode(bytes.data(), 0, static_cast<int>(bytes.size())),
+            static_cast<int>(bytes.size()));
+  // Truncated, garbage, empty.
+  ASSERT_EQ(lcm.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size() - 5)), 0);
+  std::vector<std::uint8_t> garbage(bytes.size(), 0xA5);
+  ASSERT_EQ(lcm.publish(channel, garbage.data(), static_cast<unsigned>(garbage.size())), 0);
+  ASSERT_EQ(lcm.publish(channel, garbage.data(), 0u), 0);
+  // Well-formed but beyond the limits, and for another robot.
+  deltamap::velocity_command_t fast = m;
+  fast.v_mps = 1e6;
+  fast.header.seq = 1;
+  ASSERT_EQ(lcm.publish(channel, &fast), 0);
+  deltamap::velocity_command_t other = m;
+  other.target_id = 2;
+  other.header.seq = 2;
+  ASSERT_EQ(lcm.publish(channel, &other), 0);
+  ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.received == 5; }));
+  const CommandStats c = world.commandStats(0);
+  EXPECT_EQ(c.link.data_loss, 3u);
+  EXPECT_EQ(c.link.invalid, 1u);
+  EXPECT_EQ(c.wrong_target, 1u);
+  EXPECT_EQ(c.link.accepted, 0u);
+  stepUntil(&world, 1000000);
+  EXPECT_EQ(world.truePose(0).x_m, scenario.robots[0].start.x_m);
+
+  // A good command after all that is obeyed.
+  m.header.seq = 3;
+  ASSERT_EQ(lcm.publish(channel, &m), 0);
+  ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.accepted == 1; }));
+  stepUntil(&world, 2000000);
+  EXPECT_GT(world.truePose(0).x_m, scenario.robots[0].start.x_m + 0.1);
+}
+
+TEST(WorldServerTest, RunPacesUntilTheDurationAndWritesTheOutputs) {
+  const Scenario scenario = demoScenario(2);
+  ::lcm::LCM lcm("memq://");
+  const std::string out = ::testing::TempDir() + "/world_server_run";
+  std::filesystem::remove_all(out);
+  WorldServerOptions options;
+  options.speed = 200.0;
+  options.duration_s = 2.0;
+  options.out_dir = out;
+  auto server = WorldServer::create(scenario, 1, options, &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  auto r1 = openLcmRobot(&lcm, 1);
+  ASSERT_TRUE(r1);
+  {
+    hal::LcmHandleThread handler(&lcm);
+    ASSERT_TRUE((*server)->run(nullptr).isOk());
+  }
+  const WorldServerStats stats = (*server)->stats();
+  EXPECT_DOUBLE_EQ(stats.simulated_s, 2.0);
+  EXPECT_GT(stats.achieved_speed, 0.0);
+  EXPECT_EQ(stats.scans_published, 2u * 20u);
+  EXPECT_EQ(r1->clock->now(), 2000000);
+  for (const char* f : {"changes.csv", "world_truth.yaml", "world_truth.png", "world_initial.yaml",
+                        "robot_r1_truth.csv", "robot_r2_truth.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
+  }
+  EXPECT_GT(std::filesystem::file_size(out + "/robot_r1_truth.csv"), 100u);
+
+  // A stop request ends an unbounded run.
+  options.duration_s = 0.0;
+  options.out_dir.clear();
+  auto endless = WorldServer::create(scenario, 1, options, &lcm);
+  ASSERT_TRUE(endless.isOk());
+  std::atomic<bool> stop{false};
+  std::thread stopper([&] {
+    eventually([&] { return (*endless)->simulationTimeUs() >= 500000; });
+    stop.store(true);
+  });
+  EXPECT_TRUE((*endless)->run(&stop).isOk());
+  stopper.join();
+  EXPECT_GE((*endless)->simulationTimeUs(), 500000);
+}
+
+// Hardware in the loop: the real LMS200 and P2OS drivers, opened by hal/backends on the world
+// server's ptys (through the --serial-dir symlinks), get scans and odometry of the simulated
+// robot, and a velocity command moves it.
+TEST(WorldServerTest, SerialModeServesTheRealDriversOnPtys) {
+  const Scenario scenario = demoScenario(1);
+  const std::string dir = ::testing::TempDir() + "/world_server_ptys";
+  std::filesystem::remove_all(dir);
+  WorldServerOptions options;
+  options.serial = true;
+  options.serial_dir = dir;
+  auto server = WorldServer::create(scenario, 1, options, nullptr);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  EXPECT_FALSE(world.laserPort(0).empty());
+  EXPECT_EQ(std::filesystem::read_symlink(dir + "/r1-laser").string(), world.laserPort(0));
+  EXPECT_EQ(std::filesystem::read_symlink(dir + "/r1-base").string(), world.basePort(0));
+  std::atomic<bool> stop{false};
+  std::thread runner([&] { EXPECT_TRUE(world.run(&stop).isOk()); });
+  {
+    hal::HalConfig config;
+    config.laser_port = dir + "/r1-laser";
+    config.base_port = dir + "/r1-base";
+    config.lms200.baud = 38400;
+    auto robot = hal::openBackends(config, nullptr);
+    ASSERT_TRUE(robot.isOk()) << robot.status().toString();
+    hal::HalBackends& hal = **robot;
+    core::Scan scan;
+    ASSERT_TRUE(hal.laser->next(&scan, kSerialWaitUs).isOk());
+    EXPECT_EQ(scan.beam_count, 181);
+    int returns = 0;
+    for (int i = 0; i < scan.beam_count; ++i) returns += scan.hasReturn(i) ? 1 : 0;
+    EXPECT_GT(returns, 90);  // the corridor's walls and containers within 8 m
+    core::Odometry odometry;
+    ASSERT_TRUE(hal.base->next(&odometry, kSerialWaitUs).isOk());
+    EXPECT_TRUE(hal.base->status().connected);
+
+    const core::Pose2 start = world.truePose(0);
+    ASSERT_TRUE(hal.base->command(0.3, 0.0).isOk());
+    EXPECT_TRUE(eventually([&] { return world.truePose(0).x_m > start.x_m + 0.2; }, kSerialWaitUs));
+    // The SIPs (queued by the driver) report the firmware odometry catching up.
+    for (int k = 0; k < 100 && odometry.pose.x_m <= 0.1; ++k) {
+      ASSERT_TRUE(hal.base->next(&odometry, kSerialWaitUs).isOk());
+    }
+    EXPECT_GT(odometry.pose.x_m, 0.1);
+    EXPECT_NEAR(odometry.pose.y_m, 0.0, 0.05);
+    hal.base->stop();
+  }
+  stop.store(true);
+  runner.join();
+}
+
+}  // namespace
+}  // namespace deltamap::sim
