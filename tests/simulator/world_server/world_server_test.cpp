@@ -7,8 +7,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -18,6 +20,25 @@
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/world_server/team_world.h"
+
+// Counts C++ heap allocations (operator new) while enabled, for the steady-state test below.
+// LCM's own C internals (malloc in memq://) are not counted: they are the transport's.
+namespace {
+std::atomic<bool> g_count_allocations{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+// GCC 12 misreads the inlined malloc/free pair of a replaced operator new/delete as mismatched.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace deltamap::sim {
 namespace {
@@ -260,6 +281,29 @@ TEST(WorldServerTest, HostileCommandsAreCountedAndIgnored) {
   ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.accepted == 1; }));
   stepUntil(&world, 2000000);
   EXPECT_GT(world.truePose(0).x_m, scenario.robots[0].start.x_m + 0.1);
+}
+
+TEST(WorldServerTest, StepsAllocateNothingAfterStartUp) {
+  const Scenario scenario = demoScenario(3);
+  ::lcm::LCM lcm("memq://");
+  WorldServerOptions options;
+  options.out_dir = ::testing::TempDir() + "/world_server_alloc";
+  auto server = WorldServer::create(scenario, 1, options, &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  auto r1 = openLcmRobot(&lcm, 1, 200);
+  ASSERT_TRUE(r1);
+  hal::LcmHandleThread handler(&lcm);
+  stepUntil(&world, 500000);  // warm-up: first scans, odometry, CSV buffers
+  ASSERT_TRUE(r1->base->command(0.3, 0.2).isOk());
+  ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.accepted == 1; }));
+  g_allocations.store(0);
+  g_count_allocations.store(true);
+  stepUntil(&world, 10000000);  // 9.5 s: scans, odometry, clock, a command, its watchdog stop
+  g_count_allocations.store(false);
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(world.commandStats(0).watchdog_stops, 1u);
+  EXPECT_EQ(world.stats().publish_errors, 0u);
 }
 
 TEST(WorldServerTest, RunPacesUntilTheDurationAndWritesTheOutputs) {
