@@ -56,7 +56,7 @@ test-asan: deps
 # TSan over the threaded parts (queues, serial ports, drivers against emulators, LCM HAL): the
 # test binaries labelled "threads".
 TSAN_TARGETS ?= core_types_test serial_test hal_p2os_test lcm_hal_test lms200_hil_test hil_p2os_test \
-  hal_backends_test
+  hal_backends_test world_server_test
 test-tsan: deps
 	@cmake -S . -B $(BUILD_TSAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=thread -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null

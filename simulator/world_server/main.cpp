@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
   app.add_option("--serial-dir", options.serial_dir,
                  "with --serial: symlinks <dir>/<robot>-laser and <dir>/<robot>-base to the ptys");
   app.add_option("--out", options.out_dir,
-                 "write world_truth.{yaml,png}, world_initial.yaml, changes.csv (forklift log) "
+                 "write world_truth.yaml (ROS map; deltamap-map png makes a picture), "
+                 "world_initial.yaml, changes.csv (forklift log) "
                  "and robot_<name>_truth.csv here");
   app.add_flag("--quiet", quiet, "no progress line on stderr");
   CLI11_PARSE(app, argc, argv);

@@ -9,7 +9,6 @@
 #include <limits>
 #include <thread>
 
-#include "hal/files/map_png.h"
 #include "hal/files/ros_map.h"
 #include "hal/lcm/channels.h"
 #include "hal/lcm/checked_decode.h"
@@ -582,7 +581,6 @@ Status WorldServer::writeOutputs() {
   if (std::fclose(f) != 0 || !written) return ioError("cannot write " + changes_path);
   const core::ProbabilityGrid truth = truthToProbability(team_->world().truth());
   if (Status s = hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth); !s) return s;
-  if (Status s = hal::saveMapPng(options_.out_dir + "/world_truth.png", truth); !s) return s;
   return hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
                          truthToProbability(team_->initialTruth()));
 }

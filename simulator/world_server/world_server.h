@@ -127,7 +127,9 @@ class WorldServer {
   core::Status run(const std::atomic<bool>* stop);
   // One physics step without pacing: commands in, physics, forklift, clock, odometry, scans out.
   void stepOnce();
-  // Writes the ground-truth outputs into out_dir (no-op when empty).
+  // Writes the ground-truth outputs into out_dir (no-op when empty): world_truth.yaml/.pgm (now),
+  // world_initial.yaml/.pgm, changes.csv (the forklift's log); the per-robot
+  // robot_<name>_truth.csv rows are written while running.
   core::Status writeOutputs();
 
   int robotCount() const { return team_->robotCount(); }

@@ -328,7 +328,7 @@ TEST(WorldServerTest, RunPacesUntilTheDurationAndWritesTheOutputs) {
   EXPECT_GT(stats.achieved_speed, 0.0);
   EXPECT_EQ(stats.scans_published, 2u * 20u);
   EXPECT_EQ(r1->clock->now(), 2000000);
-  for (const char* f : {"changes.csv", "world_truth.yaml", "world_truth.png", "world_initial.yaml",
+  for (const char* f : {"changes.csv", "world_truth.yaml", "world_truth.pgm", "world_initial.yaml",
                         "robot_r1_truth.csv", "robot_r2_truth.csv"}) {
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
