@@ -5,3 +5,5 @@ deltamap_test(world_server_test
   DEPS deltamap_simulator_world_server deltamap_hal_backends
   LABELS simulator world_server hil threads
   TIMEOUT 120)
+# The process test runs bin/deltamap-world (inside a private network namespace).
+add_dependencies(world_server_test deltamap-world)

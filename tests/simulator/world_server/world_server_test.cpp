@@ -1,6 +1,10 @@
 #include "simulator/world_server/world_server.h"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -9,17 +13,22 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <new>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "hal/backends/backends.h"
 #include "hal/lcm/channels.h"
+#include "hal/lcm/lcm_clock.h"
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/world_server/team_world.h"
+
+extern char** environ;
 
 // Counts C++ heap allocations (operator new) while enabled, for the steady-state test below.
 // LCM's own C internals (malloc in memq://) are not counted: they are the transport's.
@@ -398,6 +407,92 @@ TEST(WorldServerTest, SerialModeServesTheRealDriversOnPtys) {
   }
   stop.store(true);
   runner.join();
+}
+
+// The deltamap-world process end to end over UDP multicast: the test re-runs itself inside a
+// private network namespace (only lo, multicast routed there: nothing leaves the machine), and
+// there starts deltamap-world, drives robot 1 through hal/backends' LCM HAL, stops the server
+// with SIGTERM and reads the ground truth it wrote.
+TEST(WorldServerProcessTest, ServesRobotsOverMulticastInItsOwnNamespace) {
+  const char* inner = std::getenv("DELTAMAP_WORLD_NETNS_CHILD");
+  if (inner == nullptr) {
+    char self[4096];
+    const ssize_t n = ::readlink("/proc/self/exe", self, sizeof(self) - 1);
+    ASSERT_GT(n, 0);
+    self[n] = '\0';
+    const std::string command =
+        std::string("DELTAMAP_WORLD_NETNS_CHILD=1 unshare ") + (::geteuid() == 0 ? "-n" : "-rn") +
+        " sh -c 'ip link set lo up multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$0\" "
+        "--gtest_filter=WorldServerProcessTest.ServesRobotsOverMulticastInItsOwnNamespace' " +
+        self;
+    const int status = std::system(command.c_str());
+    ASSERT_TRUE(WIFEXITED(status)) << command;
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "the run inside the namespace failed (output above)";
+    return;
+  }
+  // Inside the namespace.
+  const std::string out = ::testing::TempDir() + "/world_server_process";
+  std::filesystem::remove_all(out);
+  const std::string binary = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-world";
+  const std::string scenario = std::string(DELTAMAP_SOURCE_DIR) + "/config/demo.yaml";
+  const std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  std::vector<std::string> args = {binary,      scenario, "--speed", "10", "--duration", "0",
+                                   "--lcm-url", url,      "--out",   out,  "--quiet"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(::posix_spawn(&pid, binary.c_str(), nullptr, nullptr, argv.data(), environ), 0)
+      << binary;
+  struct Reaper {
+    pid_t pid;
+    ~Reaper() {
+      if (pid > 0) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+      }
+    }
+  } reaper{pid};
+  {
+    ::lcm::LCM lcm(url);
+    ASSERT_TRUE(lcm.good());
+    auto r1 = openLcmRobot(&lcm, 1, 1000);
+    ASSERT_TRUE(r1);
+    hal::LcmHandleThread handler(&lcm);
+    core::Scan scan;
+    ASSERT_TRUE(r1->laser->next(&scan, kSerialWaitUs).isOk());
+    EXPECT_EQ(scan.beam_count, 181);
+    ASSERT_TRUE(static_cast<hal::LcmClock*>(r1->clock.get())->waitForTime(kWaitUs));
+    // Drive forward for 2 s of simulated time, one command per scan (the robot's loop).
+    const core::TimestampUs until_us = scan.stamp_us + 2000000;
+    while (scan.stamp_us < until_us) {
+      ASSERT_TRUE(r1->base->command(0.4, 0.0).isOk());
+      ASSERT_TRUE(r1->laser->next(&scan, kWaitUs).isOk());
+    }
+    ASSERT_TRUE(r1->base->stop().isOk());
+    core::Odometry odometry;
+    ASSERT_TRUE(r1->base->next(&odometry, kWaitUs).isOk());
+    EXPECT_GT(odometry.pose.x_m, 0.3);
+    EXPECT_GE(r1->clock->now(), until_us);
+  }
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  reaper.pid = 0;
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  // The outputs written at shutdown: the last ground-truth row shows r1 moved forward.
+  std::ifstream csv(out + "/robot_r1_truth.csv");
+  ASSERT_TRUE(csv.good());
+  std::string line, last;
+  while (std::getline(csv, line)) last = line;
+  std::stringstream row(last);
+  std::string t_s, x_m;
+  std::getline(row, t_s, ',');
+  std::getline(row, x_m, ',');
+  EXPECT_GT(std::stod(x_m), 2.5 + 0.3) << last;
+  EXPECT_TRUE(std::filesystem::exists(out + "/changes.csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/world_truth.yaml"));
 }
 
 }  // namespace
