@@ -161,7 +161,7 @@ struct WorldServer::Robot {
   std::unique_ptr<Lms200Emulator> laser_emulator;
   std::unique_ptr<hal::PtyDevice> base_pty;
   std::unique_ptr<P2osEmulator> base_emulator;
-  double separation_m = 1.0;  // wheel separation of the P2OS velocity formulas (2 / DiffConv)
+  double separation_m = 1.0;  // wheel separation of the P2OS velocity formulas, m
 
   // Decodes and checks one CMD_VEL message (LCM handle thread); bad ones are counted, dropped.
   void handleCommand(const std::uint8_t* data, std::size_t size) {
@@ -295,7 +295,7 @@ Status WorldServer::startSerial() {
     base_options.name = hw.spec.name;
     base_options.sip_cycle_us = core::secondsToUs(sc.odometry_period_s);
     base_options.fault_seed = static_cast<std::uint32_t>(r->id);
-    r->separation_m = 2.0 / base_options.conversion.diff_conv_factor;
+    r->separation_m = 2e-3 / base_options.conversion.diff_conv_factor;  // mm/s -> m/s
     r->base_emulator =
         std::make_unique<P2osEmulator>(r->base_pty.get(), &wall_, r->motion.get(), base_options);
     if (!options_.serial_dir.empty()) {
@@ -419,8 +419,13 @@ void WorldServer::serveRobot(int i) {
   Robot& r = *robots_[i];
   const TeamRobot& hw = team_->robot(i);
   if (options_.serial) {
+    // The true v, w as wheel speeds of the P2OS formulas' geometry, so the SIP's velocities
+    // are the simulated base's.
     const DiffDriveState& st = hw.drive->state();
-    r.motion->update(hw.firmware->pose(), st.v_left_mps, st.v_right_mps, hw.drive->stalled());
+    const double v_mps = 0.5 * (st.v_left_mps + st.v_right_mps);
+    const double w_radps = (st.v_right_mps - st.v_left_mps) / hw.drive->options().wheel_base_m;
+    r.motion->update(hw.firmware->pose(), v_mps - 0.5 * w_radps * r.separation_m,
+                     v_mps + 0.5 * w_radps * r.separation_m, hw.drive->stalled());
     if (team_->laserDue(i)) {
       team_->simulateScan(i, &scan_);
       r.ranges->update(scan_);

@@ -68,8 +68,8 @@ struct WorldServerStats {
 // The P2OS emulator's motion model for one simulated robot: commanded wheel speeds go to the
 // world server's CVODE base; the reported "world" pose is the robot's firmware odometry (its
 // odometry frame, so the SIP drifts as the scenario's encoders make it, as a real P2OS does);
-// wheel speeds and stall flag are the simulated base's. The world server steps the physics on
-// its own thread, so advance() does nothing. Thread-safe.
+// wheel speeds carry the base's v, w (in the geometry of P2OS's DiffConvFactor), stall its flag.
+// The world server steps the physics on its own thread, so advance() does nothing. Thread-safe.
 class WorldMotionModel final : public P2osMotionModel {
  public:
   void setWheelSpeeds(double left_mps, double right_mps) override;

@@ -395,14 +395,25 @@ TEST(WorldServerTest, SerialModeServesTheRealDriversOnPtys) {
     EXPECT_TRUE(hal.base->status().connected);
 
     const core::Pose2 start = world.truePose(0);
-    ASSERT_TRUE(hal.base->command(0.3, 0.0).isOk());
+    ASSERT_TRUE(hal.base->command(0.3, 0.2).isOk());
     EXPECT_TRUE(eventually([&] { return world.truePose(0).x_m > start.x_m + 0.2; }, kSerialWaitUs));
+    // VEL / RVEL are obeyed as commanded: once both are in force, the path curves at
+    // 0.2 rad/s / 0.3 m/s (RVEL goes out in whole degrees per second).
+    const core::Pose2 a = world.truePose(0);
+    EXPECT_TRUE(eventually(
+        [&] {
+          return std::hypot(world.truePose(0).x_m - a.x_m, world.truePose(0).y_m - a.y_m) > 0.2;
+        },
+        kSerialWaitUs));
+    const core::Pose2 b = world.truePose(0);
+    const double curvature = (b.theta_rad - a.theta_rad) / std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    EXPECT_NEAR(curvature, 0.2 / 0.3, 0.1);
     // The SIPs (queued by the driver) report the firmware odometry catching up.
     for (int k = 0; k < 100 && odometry.pose.x_m <= 0.1; ++k) {
       ASSERT_TRUE(hal.base->next(&odometry, kSerialWaitUs).isOk());
     }
     EXPECT_GT(odometry.pose.x_m, 0.1);
-    EXPECT_NEAR(odometry.pose.y_m, 0.0, 0.05);
+    EXPECT_GT(odometry.pose.theta_rad, 0.02);
     hal.base->stop();
   }
   stop.store(true);
