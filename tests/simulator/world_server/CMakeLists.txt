@@ -2,7 +2,7 @@
 # hal/backends, as a daemon opens it) and over ptys with the real serial drivers.
 deltamap_test(world_server_test
   SOURCES world_server_test.cpp
-  DEPS deltamap_simulator_world_server deltamap_hal_backends
+  DEPS deltamap_simulator_world_server deltamap_hal_backends deltamap_test_support
   LABELS simulator world_server hil threads
   TIMEOUT 120)
 # The process test runs bin/deltamap-world (inside a private network namespace).

@@ -27,27 +27,9 @@
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/world_server/team_world.h"
+#include "tests/support/allocation_counter.h"
 
 extern char** environ;
-
-// Counts C++ heap allocations (operator new) while enabled, for the steady-state test below.
-// LCM's own C internals (malloc in memq://) are not counted: they are the transport's.
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-// GCC 12 misreads the inlined malloc/free pair of a replaced operator new/delete as mismatched.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
 
 namespace deltamap::sim {
 namespace {
@@ -306,11 +288,13 @@ TEST(WorldServerTest, StepsAllocateNothingAfterStartUp) {
   stepUntil(&world, 500000);  // warm-up: first scans, odometry, CSV buffers
   ASSERT_TRUE(r1->base->command(0.3, 0.2).isOk());
   ASSERT_TRUE(eventually([&] { return world.commandStats(0).link.accepted == 1; }));
-  g_allocations.store(0);
-  g_count_allocations.store(true);
-  stepUntil(&world, 10000000);  // 9.5 s: scans, odometry, clock, a command, its watchdog stop
-  g_count_allocations.store(false);
-  EXPECT_EQ(g_allocations.load(), 0);
+  std::int64_t allocations = 0;
+  {
+    testing_support::AllocationScope scope;
+    stepUntil(&world, 10000000);  // 9.5 s: scans, odometry, clock, a command, its watchdog stop
+    allocations = scope.count();
+  }
+  EXPECT_EQ(allocations, 0);
   EXPECT_EQ(world.commandStats(0).watchdog_stops, 1u);
   EXPECT_EQ(world.stats().publish_errors, 0u);
 }
