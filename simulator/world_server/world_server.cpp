@@ -345,8 +345,15 @@ CommandStats WorldServer::commandStats(int i) const {
 }
 
 WorldServerStats WorldServer::stats() const {
-  std::lock_guard<std::mutex> lock(poses_mutex_);
-  return stats_;
+  WorldServerStats s;
+  {
+    std::lock_guard<std::mutex> lock(poses_mutex_);
+    s = stats_;
+  }
+  for (const auto& r : robots_) {
+    if (r->base_emulator) s.odometry_published += r->base_emulator->counters().sips_sent;
+  }
+  return s;
 }
 
 void WorldServer::onCommand(void* robot, const std::uint8_t* data, std::size_t size) {
@@ -510,7 +517,9 @@ Status WorldServer::run(const std::atomic<bool>* stop) {
         static_cast<TimestampUs>(static_cast<double>(next_sim_us - base_sim_us) / speed);
     TimestampUs now_wall_us = wall_.now();
     if (due_wall_us > now_wall_us) {
-      std::this_thread::sleep_for(std::chrono::microseconds(due_wall_us - now_wall_us));
+      // Short naps keep a stop request prompt at slow speeds.
+      std::this_thread::sleep_for(
+          std::chrono::microseconds(std::min<TimestampUs>(due_wall_us - now_wall_us, 50000)));
       continue;
     }
     if (now_wall_us - due_wall_us > max_lag_us) {

@@ -58,8 +58,8 @@ struct WorldServerStats {
   double achieved_speed = 0.0;  // simulated_s / wall_s
   double slipped_s = 0.0;       // wall seconds the pacer gave up on (machine too slow)
   std::uint64_t steps = 0;
-  std::uint64_t scans_published = 0;  // serial mode: scans handed to the LMS200 emulators
-  std::uint64_t odometry_published = 0;
+  std::uint64_t scans_published = 0;     // serial mode: scans handed to the LMS200 emulators
+  std::uint64_t odometry_published = 0;  // serial mode: SIPs the P2OS emulators sent
   std::uint64_t clock_published = 0;
   std::uint64_t publish_errors = 0;
   int changes = 0;
