@@ -437,6 +437,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     ctx.T_world_odom = spec.start;
     ctx.T_robot_laser = r->laser->mount();
     ctx.initial_map = &initial_truth;
+    ctx.truth = &world.truth();
+    ctx.truth_pose = &r->drive->state().pose;
     ctx.time_map = scenario.time_map;
     ctx.seed = rs + 3;
     ctx.peers = r->link.get();
@@ -666,6 +668,12 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   }
   s = writeFile(run_dir + "/changes_mapped.csv", mapped_csv);
   if (!s) return s;
+  for (auto& r : robots) {
+    const std::string audit = r->brain->auditCsv();
+    if (audit.empty()) continue;
+    s = writeFile(run_dir + "/audit_" + r->spec.name + ".csv", audit);
+    if (!s) return s;
+  }
   if (options.write_maps) {
     for (auto& r : robots) {
       s = saveRobotMaps(*r, run_dir, "");

@@ -1,5 +1,8 @@
 #include "simulator/batch_runner/delta_mapper_brain.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 
 namespace deltamap::sim {
@@ -129,17 +132,96 @@ void DeltaMapperBrain::onOdometry(const core::Odometry& odometry) {
 
 void DeltaMapperBrain::onScan(const core::Scan& scan, const core::Odometry& odometry) {
   if (!initialized_) onOdometry(odometry);
+  if (context_.truth_pose != nullptr) {
+    if (truth_ring_.empty()) truth_ring_.resize(4096);
+    truth_ring_[truth_next_] = {scan.stamp_us, *context_.truth_pose};
+    truth_next_ = (truth_next_ + 1) % truth_ring_.size();
+  }
   mapper_->onScan(scan);
   policy_.onScan(scan);
-  if (mapper_->phase() == core::DeltaMapperPhase::kJobReady) {
-    // The batch simulator runs the local Δ-mapping inline (the daemon uses a worker).
-    if (mapper_->takeJob(job_.get()).isOk()) {
-      job_->run();
-      mapper_->applyJob(*job_);
-      ++stats_.jobs_run;
+  if (mapper_->phase() == core::DeltaMapperPhase::kJobReady) runJobAndAudit(scan);
+  dispatchDirtyTiles();
+}
+
+bool DeltaMapperBrain::truthAt(core::TimestampUs stamp_us, core::Pose2* pose) const {
+  for (const TruthSample& t : truth_ring_) {
+    if (t.stamp_us == stamp_us) {
+      *pose = t.pose;
+      return true;
     }
   }
-  dispatchDirtyTiles();
+  return false;
+}
+
+void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
+  // The batch simulator runs the local Δ-mapping inline (the daemon uses a worker).
+  if (!mapper_->takeJob(job_.get()).isOk()) return;
+  job_->run();
+  const bool audit = context_.truth != nullptr && job_->accepted();
+  if (audit) mapper_->map().toTriState(&before_);
+  const std::uint64_t accepted_before = mapper_->counters().merges_accepted;
+  mapper_->applyJob(*job_);
+  ++stats_.jobs_run;
+  if (audit_.empty()) {
+    audit_ =
+        "t_s,scans,accepted,dx_m,dy_m,dtheta_rad,acceptance,unsupported,suppressed,flipped,"
+        "now_right,now_wrong,occ_to_free_wrong,free_to_occ_wrong,tracked_err_max_m,"
+        "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,reason\n";
+  }
+  // Worst ground-truth error of the tracked and of the aligned poses of the episode.
+  double tracked_m = -1.0, aligned_m = -1.0, tracked_rad = -1.0, aligned_rad = -1.0;
+  for (int i = 0; i < job_->scanCount(); ++i) {
+    core::Pose2 truth;
+    if (!truthAt(job_->scan(i).stamp_us, &truth)) continue;
+    const core::Pose2 et = truth.between(job_->trackedPoses()[static_cast<std::size_t>(i)]);
+    tracked_m = std::max(tracked_m, std::hypot(et.x_m, et.y_m));
+    tracked_rad = std::max(tracked_rad, std::abs(et.theta_rad));
+    if (static_cast<std::size_t>(i) < job_->alignedPoses().size()) {
+      const core::Pose2 ea = truth.between(job_->alignedPoses()[static_cast<std::size_t>(i)]);
+      aligned_m = std::max(aligned_m, std::hypot(ea.x_m, ea.y_m));
+      aligned_rad = std::max(aligned_rad, std::abs(ea.theta_rad));
+    }
+  }
+  std::int64_t flipped = 0, right = 0, wrong = 0, eroded = 0, phantom = 0;
+  const bool merged = mapper_->counters().merges_accepted > accepted_before;
+  if (audit && merged) {
+    const core::OccupancyGrid& map = mapper_->map();
+    const auto kOcc = static_cast<std::uint8_t>(core::CellState::kOccupied);
+    const auto kFree = static_cast<std::uint8_t>(core::CellState::kFree);
+    for (std::int64_t i = 0; i < map.geometry().cellCount(); ++i) {
+      const auto now = static_cast<std::uint8_t>(map.state(i));
+      const std::uint8_t was = before_.cells[static_cast<std::size_t>(i)];
+      if (now == was) continue;
+      ++flipped;
+      const std::uint8_t truth = context_.truth->cells[static_cast<std::size_t>(i)];
+      if (now == truth) {
+        ++right;
+      } else {
+        ++wrong;
+        if (was == kOcc && now == kFree) ++eroded;
+        if (was == kFree && now == kOcc) ++phantom;
+      }
+    }
+  }
+  const core::AlignmentResult& a = job_->alignment();
+  std::string reason = job_->reason();
+  for (char& c : reason) {
+    if (c == ',' || c == '\n') c = ';';
+  }
+  char line[256];
+  std::snprintf(line, sizeof(line),
+                "%.2f,%d,%d,%.4f,%.4f,%.5f,%.4f,%lld,%lld,%lld,%lld,%lld,%lld,%lld,",
+                core::usToSeconds(scan.stamp_us), job_->scanCount(), merged ? 1 : 0, a.x_m, a.y_m,
+                a.theta_rad, a.acceptance, static_cast<long long>(job_->unsupportedCells()),
+                static_cast<long long>(job_->suppressedCells()), static_cast<long long>(flipped),
+                static_cast<long long>(right), static_cast<long long>(wrong),
+                static_cast<long long>(eroded), static_cast<long long>(phantom));
+  audit_ += line;
+  std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f,%.5f,", tracked_m, aligned_m, tracked_rad,
+                aligned_rad);
+  audit_ += line;
+  audit_ += reason;
+  audit_ += '\n';
 }
 
 void DeltaMapperBrain::dispatchDirtyTiles() {

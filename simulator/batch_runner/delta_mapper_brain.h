@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/delta_mapper/delta_mapper.h"
@@ -47,11 +48,15 @@ class DeltaMapperBrain final : public RobotBrain {
   const core::TimeMap* timeMap() const override { return &mapper_->timeMap(); }
   void onStall() override { policy_.onStall(); }
   const DeltaMapperBrainStats& stats() const { return stats_; }
+  // One row per local Δ-mapping job; with the simulator's ground truth, what an accepted merge
+  // changed in the map, split into cells now right and cells now wrong.
+  std::string auditCsv() const override { return audit_; }
 
  private:
   DeltaMapperBrain(const BrainContext& context, const WanderOptions& wander,
                    std::unique_ptr<core::DeltaMapper> mapper);
   void dispatchDirtyTiles();
+  void runJobAndAudit(const core::Scan& scan);
 
   BrainContext context_;
   WanderPolicy policy_;
@@ -64,6 +69,16 @@ class DeltaMapperBrain final : public RobotBrain {
   std::vector<std::int16_t> rx_log_odds_;
   std::vector<std::uint8_t> rx_times_;
   DeltaMapperBrainStats stats_;
+  std::string audit_;
+  core::TriStateGrid before_;  // the map before a merge (audit only)
+  // Ground-truth robot poses of the latest scans by stamp (audit only), a ring.
+  struct TruthSample {
+    core::TimestampUs stamp_us = -1;
+    core::Pose2 pose;
+  };
+  std::vector<TruthSample> truth_ring_;
+  std::size_t truth_next_ = 0;
+  bool truthAt(core::TimestampUs stamp_us, core::Pose2* pose) const;
 };
 
 }  // namespace deltamap::sim

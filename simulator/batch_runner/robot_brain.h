@@ -42,6 +42,11 @@ struct BrainContext {
   core::Pose2 T_robot_laser;  // laser mount
   // The map the robot starts with (M0: the ground truth at t = 0).
   const core::TriStateGrid* initial_map = nullptr;
+  // The live ground truth, for audit records only (what a merge got right or wrong); a brain
+  // must never let it steer a decision. Null outside the simulator.
+  const core::TriStateGrid* truth = nullptr;
+  // The robot's live ground-truth pose in the world, for audit records only (same rule).
+  const core::Pose2* truth_pose = nullptr;
   core::TimeMapOptions time_map;
   std::uint64_t seed = 1;
   PeerLink* peers = nullptr;          // never null when created by the runner
@@ -70,6 +75,9 @@ class RobotBrain {
   virtual const core::TimeMap* timeMap() const { return nullptr; }
   // Told when the base reports a stall (wheels blocked).
   virtual void onStall() {}
+  // Audit records of the run as CSV (header line first), written by the runner as
+  // audit_<robot>.csv; empty when the brain keeps none.
+  virtual std::string auditCsv() const { return std::string(); }
 };
 
 using BrainCreator =
