@@ -317,7 +317,10 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
         ++skipped_beams_;
         continue;
       }
-      range_m = options_.max_free_range_m;
+      // Nothing is known beyond the sensor's own range limit.
+      range_m = std::isfinite(scan.range_max_m) && scan.range_max_m > 0.0
+                    ? std::min(options_.max_free_range_m, static_cast<double>(scan.range_max_m))
+                    : options_.max_free_range_m;
       beam_state_[i] = kFree;
     } else {  // below range_min or NaN
       ++skipped_beams_;

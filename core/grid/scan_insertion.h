@@ -13,8 +13,8 @@
 namespace deltamap::core {
 
 struct ScanInsertionOptions {
-  // Beams without a return (overflow, beyond range_max) are traced as free up to this range;
-  // 0 disables. Invalid / dazzled beams are never traced.
+  // Beams without a return (overflow, beyond range_max) are traced as free up to this range,
+  // never beyond the scan's own range_max_m; 0 disables. Invalid / dazzled beams are never traced.
   double max_free_range_m = 8.0;
   bool update_occupancy = true;  // false: only the time-map is touched
   Status validate() const;
