@@ -12,12 +12,14 @@
 
 namespace deltamap::core {
 
-void ScanPoints::fromScan(const Scan& scan, const Pose2& T_robot_laser, int stride) {
+void ScanPoints::fromScan(const Scan& scan, const Pose2& T_robot_laser, int stride,
+                          const std::uint8_t* keep) {
   count = 0;
   const int step = std::max(1, stride);
   const int n = std::min(scan.beam_count, kMaxBeams);
   for (int i = 0; i < n; i += step) {
     if (!scan.hasReturn(i)) continue;
+    if (keep != nullptr && keep[i] == 0) continue;
     const double r = scan.ranges_m[static_cast<std::size_t>(i)];
     const double a = scan.angle(i);
     double x, y;

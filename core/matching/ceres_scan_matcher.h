@@ -22,8 +22,10 @@ struct ScanPoints {
   int count = 0;
 
   // Fills from the beams with a return, taking every `stride`-th beam, transformed by
-  // T_robot_laser (the laser mounting pose).
-  void fromScan(const Scan& scan, const Pose2& T_robot_laser, int stride);
+  // T_robot_laser (the laser mounting pose). With `keep` (one flag per beam), only beams
+  // whose flag is non-zero.
+  void fromScan(const Scan& scan, const Pose2& T_robot_laser, int stride,
+                const std::uint8_t* keep = nullptr);
 };
 
 // Residual of one scan endpoint p (robot frame) against the likelihood field:

@@ -1,8 +1,10 @@
 #include "core/matching/pose_tracker.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/common/check.h"
+#include "core/grid/ray_tracer.h"
 
 namespace deltamap::core {
 
@@ -20,6 +22,13 @@ Status PoseTrackerOptions::validate() const {
   }
   if (lost_after_bad_scans < 1 || recover_after_good_scans < 1) {
     return invalidArgument("pose_tracker lost / recover scan counts must be >= 1");
+  }
+  if (!std::isfinite(consistency_abs_m) || consistency_abs_m < 0.0 ||
+      !std::isfinite(consistency_rel) || consistency_rel < 0.0 ||
+      !(min_consistent_fraction >= 0.0 && min_consistent_fraction <= 1.0)) {
+    return invalidArgument(
+        "pose_tracker consistency gate: consistency_abs_m, consistency_rel >= 0 and "
+        "min_consistent_fraction in [0, 1]");
   }
   if (min_points < 3 || min_points > kMaxBeams) {
     return invalidArgument("pose_tracker.min_points must be in [3, 401]");
@@ -54,8 +63,39 @@ void PoseTracker::initialize(const Pose2& T_map_robot, const Pose2& T_odom_robot
   good_streak_ = 0;
 }
 
+int PoseTracker::markConsistentBeams(const OccupancyGrid& map, const Pose2& T_map_robot,
+                                     const Scan& scan, int* candidates) {
+  const Pose2 laser = T_map_robot.compose(options_.T_robot_laser);
+  const int step = std::max(1, options_.beam_stride);
+  const int n = std::min(scan.beam_count, kMaxBeams);
+  int consistent = 0;
+  *candidates = 0;
+  for (int i = 0; i < n; i += step) {
+    keep_[static_cast<std::size_t>(i)] = 0;
+    if (!scan.hasReturn(i)) continue;
+    ++*candidates;
+    const double r = scan.ranges_m[static_cast<std::size_t>(i)];
+    const RayCastResult expected =
+        castRay(map, laser.x_m, laser.y_m, laser.theta_rad + scan.angle(i), scan.range_max_m);
+    bool ok;
+    if (expected.hit) {
+      ok = std::abs(r - expected.range_m) <=
+           options_.consistency_abs_m + options_.consistency_rel * expected.range_m;
+    } else {
+      // No surface expected: a return out of known free space is something new; out of unknown
+      // space or beyond the map it cannot be judged.
+      ok = !expected.all_known || expected.left_grid;
+    }
+    if (ok) {
+      keep_[static_cast<std::size_t>(i)] = 1;
+      ++consistent;
+    }
+  }
+  return consistent;
+}
+
 const TrackingEstimate& PoseTracker::onScan(const LikelihoodField* field, const Scan& scan,
-                                            const Pose2& T_odom_robot) {
+                                            const Pose2& T_odom_robot, const OccupancyGrid* map) {
   if (!T_odom_robot.isFinite()) return estimate_;
   // Prediction: apply the odometry delta since the previous scan to the last estimate.
   const Pose2 delta = last_odom_.between(T_odom_robot);
@@ -65,7 +105,18 @@ const TrackingEstimate& PoseTracker::onScan(const LikelihoodField* field, const 
   estimate_.corrected = false;
   if (!initialized_ || field == nullptr) return estimate_;
 
-  points_.fromScan(scan, options_.T_robot_laser, options_.beam_stride);
+  inconsistent_ = 0;
+  const bool gate = map != nullptr && options_.consistency_abs_m > 0.0 &&
+                    estimate_.state == TrackingState::kTracking;
+  int candidates = 0;
+  const int consistent = gate ? markConsistentBeams(*map, predicted, scan, &candidates) : 0;
+  if (gate && consistent >= options_.min_points &&
+      consistent >= options_.min_consistent_fraction * candidates) {
+    points_.fromScan(scan, options_.T_robot_laser, options_.beam_stride, keep_.data());
+    inconsistent_ = candidates - consistent;
+  } else {
+    points_.fromScan(scan, options_.T_robot_laser, options_.beam_stride);
+  }
   bool good = false;
   if (points_.count >= options_.min_points && matcher_.match(*field, predicted, points_, &match_)) {
     const bool acceptable = match_.near_fraction >= options_.bad_quality;

@@ -2,6 +2,10 @@
 
 #include <Eigen/Core>
 
+#include <array>
+#include <cstdint>
+
+#include "core/grid/occupancy_grid.h"
 #include "core/matching/ceres_scan_matcher.h"
 #include "core/matching/likelihood_field.h"
 #include "core/types/pose2.h"
@@ -23,6 +27,16 @@ struct PoseTrackerOptions {
   double recover_quality = 0.55;
   int recover_after_good_scans = 3;
   int min_points = 20;  // fewer endpoints than this: no correction (the scan counts as bad)
+  // Beyond the paper: while tracking, with the map given, a beam is matched only when its
+  // range agrees with the range expected at the predicted pose (ray cast in the map) within
+  // consistency_abs_m + consistency_rel · expected. A moved container is exactly what the map
+  // does not explain: its faces would drag the pose along a corridor, where the walls leave
+  // that direction to odometry. 0 matches every beam.
+  double consistency_abs_m = 0.25;
+  double consistency_rel = 0.03;
+  // Fewer consistent beams than this fraction of the candidates (the prediction itself is
+  // off): every beam is matched.
+  double min_consistent_fraction = 0.4;
   Status validate() const;
 };
 
@@ -54,9 +68,14 @@ class PoseTracker {
   // Sets (or resets) the pose: T_map_robot at the moment odometry read T_odom_robot.
   void initialize(const Pose2& T_map_robot, const Pose2& T_odom_robot);
   // Processes one scan with the odometry pose at the scan's time. Without a field or before
-  // initialize() the estimate only follows odometry (state kUninitialized).
+  // initialize() the estimate only follows odometry (state kUninitialized). With `map`, the
+  // beams the map does not explain at the prediction are left out of the match (see
+  // PoseTrackerOptions::consistency_abs_m).
   const TrackingEstimate& onScan(const LikelihoodField* field, const Scan& scan,
-                                 const Pose2& T_odom_robot);
+                                 const Pose2& T_odom_robot, const OccupancyGrid* map = nullptr);
+  // Beams matched in the last scan, and how many the consistency gate left out.
+  int matchedBeams() const { return points_.count; }
+  int inconsistentBeams() const { return inconsistent_; }
 
   const TrackingEstimate& estimate() const { return estimate_; }
   TrackingState state() const { return estimate_.state; }
@@ -73,6 +92,13 @@ class PoseTracker {
   bool initialized_ = false;
   int bad_streak_ = 0;
   int good_streak_ = 0;
+  int inconsistent_ = 0;
+  std::array<std::uint8_t, kMaxBeams> keep_{};
+
+  // Marks in keep_ the beams consistent with the map at T_map_robot; returns how many of the
+  // candidate beams (every beam_stride-th with a return) are.
+  int markConsistentBeams(const OccupancyGrid& map, const Pose2& T_map_robot, const Scan& scan,
+                          int* candidates);
 };
 
 }  // namespace deltamap::core

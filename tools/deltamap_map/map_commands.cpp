@@ -12,6 +12,7 @@
 #include "core/grid/acceptance_index.h"
 #include "core/grid/occupancy_grid.h"
 #include "hal/files/map_png.h"
+#include "hal/files/png_codec.h"
 #include "hal/files/ros_map.h"
 
 namespace deltamap::tools {
@@ -212,7 +213,50 @@ void runConvert(const std::string& in, const std::string& out, const std::string
             << map.geometry.height() << ", mode " << hal::rosMapModeName(mode) << ")\n";
 }
 
-void runDiff(const std::string& path_a, const std::string& path_b, bool json) {
+// Difference picture (row 0 = max y): cells on which both maps agree in grey levels (free
+// white, occupied black, unknown grey); occupied only in a: red; occupied only in b: blue; free
+// in one and unknown in the other: light yellow.
+void writeDiffPng(const core::TriStateGrid& a, const core::TriStateGrid& b,
+                  const std::string& out) {
+  hal::RasterImage img;
+  img.width = a.geometry.width();
+  img.height = a.geometry.height();
+  img.channels = 3;
+  img.pixels.resize(static_cast<std::size_t>(img.width) * img.height * 3);
+  const auto kOcc = static_cast<std::uint8_t>(core::CellState::kOccupied);
+  const auto kFree = static_cast<std::uint8_t>(core::CellState::kFree);
+  for (int y = 0; y < img.height; ++y) {
+    for (int x = 0; x < img.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * img.width + x;
+      const std::uint8_t va = a.cells[i], vb = b.cells[i];
+      std::array<std::uint8_t, 3> c{205, 205, 205};
+      if (va == vb) {
+        if (va == kOcc) c = {0, 0, 0};
+        if (va == kFree) c = {254, 254, 254};
+      } else if (va == kOcc) {
+        c = {230, 0, 0};
+      } else if (vb == kOcc) {
+        c = {0, 60, 255};
+      } else if (va == kFree || vb == kFree) {
+        c = {250, 240, 170};
+      }
+      std::uint8_t* p =
+          &img.pixels[(static_cast<std::size_t>(img.height - 1 - y) * img.width + x) * 3];
+      p[0] = c[0];
+      p[1] = c[1];
+      p[2] = c[2];
+    }
+  }
+  core::Result<std::string> png = hal::encodePng(img);
+  failIf(png.status());
+  std::FILE* f = std::fopen(out.c_str(), "wb");
+  if (f == nullptr) fail("cannot write " + out);
+  const bool ok = std::fwrite(png->data(), 1, png->size(), f) == png->size();
+  if (std::fclose(f) != 0 || !ok) fail("cannot write " + out);
+}
+
+void runDiff(const std::string& path_a, const std::string& path_b, bool json,
+             const std::string& png_out) {
   const core::ProbabilityGrid a = loadOrFail(path_a);
   const core::ProbabilityGrid b = loadOrFail(path_b);
   if (!a.geometry.sameAs(b.geometry)) {
@@ -255,6 +299,7 @@ void runDiff(const std::string& path_a, const std::string& path_b, bool json) {
         << "unknown in both:  " << neither << "\n";
   }
   std::cout << out.str();
+  if (!png_out.empty()) writeDiffPng(tri_a, tri_b, png_out);
 }
 
 void runPng(const std::string& in, const std::string& out) {
@@ -294,7 +339,9 @@ void addMapCommands(CLI::App& app) {
   diff->add_option("a", args->map, "first map YAML file")->required();
   diff->add_option("b", args->other, "second map YAML file")->required();
   diff->add_flag("--json", args->json, "print one JSON object");
-  diff->callback([args] { runDiff(args->map, args->other, args->json); });
+  diff->add_option("--png", args->out,
+                   "also write a difference picture: occupied only in a red, only in b blue");
+  diff->callback([args] { runDiff(args->map, args->other, args->json, args->out); });
 
   CLI::App* png = app.add_subcommand("png", "Render a map as a PNG picture (row 0 = max y)");
   png->add_option("map", args->map, "map YAML file")->required();
