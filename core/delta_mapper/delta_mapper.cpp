@@ -119,7 +119,7 @@ ScanOutcome DeltaMapper::onScan(const Scan& scan) {
   if (!have_scan_ || scan.stamp_us > last_scan_stamp_us_) last_scan_stamp_us_ = scan.stamp_us;
   have_scan_ = true;
 
-  const TrackingEstimate& estimate = tracker_.onScan(&field_, scan, T_odom_robot);
+  const TrackingEstimate& estimate = tracker_.onScan(&field_, scan, T_odom_robot, &map_);
   out.estimate = estimate;
   out.processed = true;
   const Pose2 T_map_laser = estimate.T_map_robot.compose(options_.tracker.T_robot_laser);

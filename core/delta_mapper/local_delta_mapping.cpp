@@ -90,12 +90,17 @@ Status LocalDeltaMappingOptions::validate() const {
   if (!std::isfinite(search_angle_rad) || search_angle_rad < 0.0 || search_angle_rad > 3.2) {
     return invalidArgument("local_delta_mapping.search_angle_rad must be in [0, pi]");
   }
+  if (!std::isfinite(prior_margin) || prior_margin < 0.0 || prior_margin > 10.0) {
+    return invalidArgument("local_delta_mapping.prior_margin must be in [0, 10]");
+  }
   if (min_scans < 1) return invalidArgument("local_delta_mapping.min_scans must be >= 1");
   if (!(max_pose_deviation_m > 0.0) || !(max_pose_deviation_rad > 0.0)) {
     return invalidArgument("local_delta_mapping.max_pose_deviation_* must be > 0");
   }
-  if (!std::isfinite(change_support_radius_m) || change_support_radius_m < 0.0) {
-    return invalidArgument("local_delta_mapping.change_support_radius_m must be >= 0");
+  if (!std::isfinite(change_support_radius_m) || change_support_radius_m < 0.0 ||
+      !std::isfinite(removal_support_radius_m) || removal_support_radius_m < 0.0) {
+    return invalidArgument(
+        "local_delta_mapping.change_support_radius_m and removal_support_radius_m must be >= 0");
   }
   if (surface_tolerance_cells < 0 || surface_tolerance_cells > 5) {
     return invalidArgument("local_delta_mapping.surface_tolerance_cells must be in [0, 5]");
@@ -117,6 +122,8 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
       aligner_(options.aligner) {
   tracked_.reserve(static_cast<std::size_t>(capacity));
   support_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  removal_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  scratch_.reserve(static_cast<std::size_t>(geometry.cellCount()));
   verdicts_.resize(static_cast<std::size_t>(capacity) * kMaxBeams);
   aligned_.reserve(static_cast<std::size_t>(capacity));
   snapshot_tri_.geometry = geometry;
@@ -124,6 +131,7 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
   delta_full_.geometry = geometry;
   delta_full_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
   delta_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  delta_static_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
 }
 
 Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& map) {
@@ -209,10 +217,23 @@ Status LocalDeltaMappingJob::run() {
   // Map Merge, alignment part: the rigid transform that overlays the Δ-map on the map,
   // searched around the graph's estimate (identity: the Δ-map is already in the map frame).
   snapshot_.toTriState(&snapshot_tri_);
+  // Beyond the paper: align on the static part only. The cells where the detector saw a change
+  // disagree with the old map by definition; left in, they pull the overlay and sink the
+  // acceptance index of a good Δ-map, so the gate could not tell a wrong pose from a change.
+  computeChangeSupport();
+  delta_static_.geometry = delta_.geometry;
+  delta_static_.cells = delta_.cells;
+  if (options_.change_support_radius_m > 0.0) {
+    const auto kUnknown = static_cast<std::uint8_t>(CellState::kUnknown);
+    for (std::size_t k = 0; k < delta_static_.cells.size(); ++k) {
+      if (support_[k]) delta_static_.cells[k] = kUnknown;
+    }
+  }
   AlignmentPrior prior;
   prior.search_radius_m = options_.search_radius_m;
   prior.search_angle_rad = options_.search_angle_rad;
-  auto result = aligner_.alignLocal(snapshot_tri_, delta_, prior);
+  prior.prior_margin = options_.prior_margin;
+  auto result = aligner_.alignLocal(snapshot_tri_, delta_static_, prior);
   if (!result.isOk()) {
     reason_ = "map alignment refused: " + result.status().message();
     return Status::ok();
@@ -228,16 +249,59 @@ Status LocalDeltaMappingJob::run() {
   return Status::ok();
 }
 
-void LocalDeltaMappingJob::applyChangeSupport() {
-  unsupported_cells_ = 0;
+namespace {
+
+// Grows the 1-cells of mask (width × height) by r cells (square Chebyshev neighbourhood,
+// separable); tmp is scratch of the same size.
+void growMask(int width, int height, int r, std::vector<std::uint8_t>* mask,
+              std::vector<std::uint8_t>* tmp) {
+  std::vector<std::uint8_t>& m = *mask;
+  std::vector<std::uint8_t>& t = *tmp;
+  t.assign(m.size(), 0);
+  auto at = [width](int x, int y) { return static_cast<std::size_t>(y) * width + x; };
+  for (int y = 0; y < height; ++y) {
+    int last = -1000000;
+    for (int x = 0; x < width; ++x) {
+      if (m[at(x, y)]) last = x;
+      if (x - last <= r) t[at(x, y)] = 1;
+    }
+    last = 1000000;
+    for (int x = width - 1; x >= 0; --x) {
+      if (m[at(x, y)]) last = x;
+      if (last - x <= r) t[at(x, y)] = 1;
+    }
+  }
+  for (int x = 0; x < width; ++x) {
+    int last = -1000000;
+    for (int y = 0; y < height; ++y) {
+      if (t[at(x, y)]) last = y;
+      m[at(x, y)] = (y - last <= r) ? 1 : 0;
+    }
+    last = 1000000;
+    for (int y = height - 1; y >= 0; --y) {
+      if (t[at(x, y)]) last = y;
+      if (last - y <= r) m[at(x, y)] = 1;
+    }
+  }
+}
+
+}  // namespace
+
+void LocalDeltaMappingJob::computeChangeSupport() {
   if (options_.change_support_radius_m <= 0.0) return;
   const GridGeometry& g = delta_.geometry;
   support_.assign(static_cast<std::size_t>(g.cellCount()), 0);
+  removal_.assign(static_cast<std::size_t>(g.cellCount()), 0);
   const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
-  auto mark = [&](int cx, int cy) {
+  auto mark = [&](std::vector<std::uint8_t>* mask, int cx, int cy) {
     if (cx >= 0 && cy >= 0 && cx < g.width() && cy < g.height()) {
-      support_[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+      (*mask)[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
     }
+  };
+  auto mapOccupied = [&](int cx, int cy) {
+    const CellIndex full{cx + crop_x0_, cy + crop_y0_};
+    return geometry_.contains(full) &&
+           snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc;
   };
   for (int i = 0; i < count_; ++i) {
     const Scan& scan = graph_.scan(i);
@@ -251,53 +315,53 @@ void LocalDeltaMappingJob::applyChangeSupport() {
                            &ey);
       if (scan.hasReturn(b)) {
         const CellIndex c = g.worldToCell(ex, ey);
-        mark(c.cx, c.cy);  // a new surface
+        mark(&support_, c.cx, c.cy);  // a new surface
       }
       // Map surfaces the beam passed through: something left there.
       traverseRay(g, laser.x_m, laser.y_m, ex, ey, [&](int cx, int cy) {
-        const CellIndex full{cx + crop_x0_, cy + crop_y0_};
-        if (geometry_.contains(full) &&
-            snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc) {
-          mark(cx, cy);
+        if (mapOccupied(cx, cy)) {
+          mark(&support_, cx, cy);
+          mark(&removal_, cx, cy);
         }
         return true;
       });
     }
   }
-  // Grow the supported cells by the radius (a square Chebyshev neighbourhood, separable).
-  const int r =
-      std::max(1, static_cast<int>(std::lround(options_.change_support_radius_m / g.resolution())));
-  std::vector<std::uint8_t>& tmp = delta_full_.cells;  // scratch, reserved at construction
-  tmp.assign(support_.size(), 0);
-  for (int cy = 0; cy < g.height(); ++cy) {
-    int last = -1000000;
-    for (int cx = 0; cx < g.width(); ++cx) {
-      if (support_[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cx;
-      if (cx - last <= r) tmp[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
-    }
-    last = 1000000;
-    for (int cx = g.width() - 1; cx >= 0; --cx) {
-      if (support_[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cx;
-      if (last - cx <= r) tmp[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
-    }
-  }
-  for (int cx = 0; cx < g.width(); ++cx) {
-    int last = -1000000;
-    for (int cy = 0; cy < g.height(); ++cy) {
-      if (tmp[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cy;
-      support_[static_cast<std::size_t>(g.linear({cx, cy}))] = (cy - last <= r) ? 1 : 0;
-    }
-    last = 1000000;
-    for (int cy = g.height() - 1; cy >= 0; --cy) {
-      if (tmp[static_cast<std::size_t>(g.linear({cx, cy}))]) last = cy;
-      if (last - cy <= r) support_[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
-    }
-  }
+  const double res = g.resolution();
+  const int r_new =
+      std::max(1, static_cast<int>(std::lround(options_.change_support_radius_m / res)));
+  const double removal_m = options_.removal_support_radius_m > 0.0
+                               ? options_.removal_support_radius_m
+                               : options_.change_support_radius_m;
+  const int r_removal = std::max(1, static_cast<int>(std::lround(removal_m / res)));
+  growMask(g.width(), g.height(), r_new, &support_, &scratch_);
+  growMask(g.width(), g.height(), r_removal, &removal_, &scratch_);
+}
+
+void LocalDeltaMappingJob::applyChangeSupport() {
+  unsupported_cells_ = 0;
+  if (options_.change_support_radius_m <= 0.0) return;
+  const GridGeometry& g = delta_.geometry;
+  const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
+  const auto kFree = static_cast<std::uint8_t>(CellState::kFree);
+  auto mapOccupied = [&](int cx, int cy) {
+    const CellIndex full{cx + crop_x0_, cy + crop_y0_};
+    return geometry_.contains(full) &&
+           snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc;
+  };
   const auto kUnknown = static_cast<std::uint8_t>(CellState::kUnknown);
-  for (std::size_t k = 0; k < delta_.cells.size(); ++k) {
-    if (!support_[k] && delta_.cells[k] != kUnknown) {
-      delta_.cells[k] = kUnknown;
-      ++unsupported_cells_;
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      const auto k = static_cast<std::size_t>(g.linear({cx, cy}));
+      const std::uint8_t d = delta_.cells[k];
+      if (d == kUnknown) continue;
+      // Clearing a map surface needs removal support; anything else the wider support.
+      const bool clears = d == kFree && mapOccupied(cx, cy);
+      const bool supported = clears ? removal_[k] != 0 : support_[k] != 0;
+      if (!supported) {
+        delta_.cells[k] = kUnknown;
+        ++unsupported_cells_;
+      }
     }
   }
 }

@@ -43,6 +43,9 @@ struct LocalDeltaMappingOptions {
   // Local map alignment around the graph's estimate (the Δ-map comes with a pose prior).
   double search_radius_m = 0.30;
   double search_angle_rad = 0.05;
+  // The graph's estimate is kept unless a shifted overlay scores this much better (see
+  // AlignmentPrior::prior_margin).
+  double prior_margin = 0.15;
   // Refuse the episode when an aligned pose strays this far from the tracker's estimate of the
   // same scan: the graph then found a wrong solution (e.g. slid along a corridor).
   double max_pose_deviation_m = 0.30;
@@ -60,6 +63,11 @@ struct LocalDeltaMappingOptions {
   // persistent variations" (paper, abstract) and re-observed static cells — grazing rays, a
   // few cm of pose error — cannot erode the map. 0 writes every observed cell as the paper does.
   double change_support_radius_m = 0.35;
+  // The same support for removals, tighter: a map-occupied cell is cleared only within this
+  // distance of a map-occupied cell that a disagreeing beam passed through. A removed
+  // container's volume is crossed by those beams; its static neighbours are only grazed, by
+  // rays that a few cm of pose error push into their corners. 0 uses change_support_radius_m.
+  double removal_support_radius_m = 0.10;
   Status validate() const;
 };
 
@@ -103,6 +111,8 @@ class LocalDeltaMappingJob {
   const std::vector<Pose2>& alignedPoses() const { return aligned_; }
   // Poses of the stored scans as the tracker had them.
   const std::vector<Pose2>& trackedPoses() const { return tracked_; }
+  // The i-th stored scan (oldest first).
+  const Scan& scan(int i) const { return graph_.scan(i); }
 
  private:
   GridGeometry geometry_;
@@ -116,18 +126,24 @@ class LocalDeltaMappingJob {
   ScanGraphAligner graph_;
   DeltaMapRenderer renderer_;
   MapAligner aligner_;
-  TriStateGrid delta_full_;  // renderer output, map geometry
-  TriStateGrid delta_;       // cropped to the observed window (+ margin)
+  TriStateGrid delta_full_;    // renderer output, map geometry
+  TriStateGrid delta_;         // cropped to the observed window (+ margin)
+  TriStateGrid delta_static_;  // delta_ without the cells of a supported change: aligned
   AlignmentResult alignment_;
   int count_ = 0;
   std::int64_t suppressed_cells_ = 0;
   std::int64_t unsupported_cells_ = 0;
   int crop_x0_ = 0, crop_y0_ = 0;
-  std::vector<std::uint8_t> support_;   // per cell of delta_: 1 where a change is supported
+  std::vector<std::uint8_t> support_;   // per cell of delta_: 1 where a new surface is supported
+  std::vector<std::uint8_t> removal_;   // per cell of delta_: 1 where a removal is supported
+  std::vector<std::uint8_t> scratch_;   // for growing the masks
   std::vector<std::uint8_t> verdicts_;  // per stored scan and beam
   bool accepted_ = false;
   std::string reason_;
 
+  // Fills support_ / removal_ from the disagreeing beams at the aligned poses.
+  void computeChangeSupport();
+  // Leaves out of delta_ the cells no change supports.
   void applyChangeSupport();
 };
 

@@ -371,6 +371,9 @@ Result<AlignmentResult> MapAligner::alignLocal(const TriStateGrid& map, const Tr
   if (!(prior.search_angle_rad >= 0.0 && prior.search_angle_rad <= kPi)) {
     return invalidArgument("MapAligner: search_angle_rad must be in [0, pi]");
   }
+  if (!(prior.prior_margin >= 0.0 && prior.prior_margin <= 10.0)) {
+    return invalidArgument("MapAligner: prior_margin must be in [0, 10]");
+  }
   return run(map, second, &prior);
 }
 
@@ -738,6 +741,21 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     return std::abs(wrapAngle(p.psi - q.psi)) >= angle_rad ||
            std::hypot(p.mx - q.mx, p.my - q.my) >= cells;
   };
+  // The prior as a candidate of its own, preferred unless clearly beaten.
+  bool prior_kept = false;
+  if (prior != nullptr && prior->prior_margin > 0.0) {
+    Candidate at_prior;
+    at_prior.t = sc.prior;
+    scoreCandidate(&at_prior);
+    const bool beaten =
+        !candidates.empty() && distinct(candidates.front().t, at_prior.t, 0.5 * kDegToRad, 1.0) &&
+        candidates.front().score > 0.0 &&
+        candidates.front().score > (1.0 + prior->prior_margin) * std::max(0.0, at_prior.score);
+    if (!beaten && at_prior.score > 0.0) {
+      candidates.insert(candidates.begin(), at_prior);
+      prior_kept = true;
+    }
+  }
   std::vector<Candidate> unique;
   for (const Candidate& cand : candidates) {
     bool duplicate = false;
@@ -783,7 +801,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   result.occupied_agreement = best.occupied_agreement;
 
   const Candidate* rival = nullptr;
-  for (std::size_t i = 1; i < unique.size(); ++i) {
+  for (std::size_t i = 1; i < unique.size() && !prior_kept; ++i) {
     if (distinct(unique[i].t, unique[0].t, 2.0 * kDegToRad, 3.0)) {
       rival = &unique[i];
       break;
@@ -812,8 +830,9 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
                   "refused: ambiguous, a distinct candidate scores %.3f of the best",
                   rival->score / unique[0].score);
   } else {
-    std::snprintf(buffer, sizeof(buffer), "accepted: acceptance %.4f over %lld cells",
-                  best.acceptance, static_cast<long long>(best.overlap_cells));
+    std::snprintf(buffer, sizeof(buffer), "accepted: acceptance %.4f over %lld cells%s",
+                  best.acceptance, static_cast<long long>(best.overlap_cells),
+                  prior_kept ? " (at the prior)" : "");
     result.accepted = true;
   }
   result.reason = buffer;

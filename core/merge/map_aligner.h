@@ -71,6 +71,12 @@ struct AlignmentPrior {
   Pose2 T_first_second;           // prior transform of the second map's world frame
   double search_radius_m = 1.0;   // translation of the second map's centre searched within this
   double search_angle_rad = 0.1;  // rotation searched within ± this
+  // The prior is itself a candidate; a distinct candidate (≥ 0.5° or ≥ 1 cell away) replaces
+  // it only when its score exceeds the prior's by this fraction. A well-localised robot's
+  // Δ-map is already in place, and a corridor or a changed area scores shifted overlays
+  // almost as well: without a preference the search snaps by a few cells. 0: no preference.
+  // When the prior is kept the ambiguity gate does not apply (the prior disambiguates).
+  double prior_margin = 0.0;
 };
 
 // Finds the rigid transform that overlays a second grid (a Δ-map or another robot's map) on a

@@ -39,6 +39,9 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("recover_quality", &o->tracker.recover_quality, 0.0, 1.0);
     s.value("recover_after_good_scans", &o->tracker.recover_after_good_scans, 1, 100000);
     s.value("min_points", &o->tracker.min_points, 1, 401);
+    s.value("consistency_abs_m", &o->tracker.consistency_abs_m, 0.0, 10.0);
+    s.value("consistency_rel", &o->tracker.consistency_rel, 0.0, 1.0);
+    s.value("min_consistent_fraction", &o->tracker.min_consistent_fraction, 0.0, 1.0);
     s.value("occupied_space_weight", &o->tracker.matcher.occupied_space_weight, 0.0, 1e6);
     s.value("translation_weight", &o->tracker.matcher.translation_weight, 0.0, 1e6);
     s.value("rotation_weight", &o->tracker.matcher.rotation_weight, 0.0, 1e6);
@@ -63,10 +66,12 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
   });
   v.section("local_delta_mapping", [&](auto& s) {
     s.value("search_radius_m", &o->local.search_radius_m, 0.0, 10.0);
+    s.value("prior_margin", &o->local.prior_margin, 0.0, 10.0);
     s.value("search_angle_rad", &o->local.search_angle_rad, 0.0, 3.2);
     s.value("min_scans", &o->local.min_scans, 1, 100000);
     s.value("surface_tolerance_cells", &o->local.surface_tolerance_cells, 0, 5);
     s.value("change_support_radius_m", &o->local.change_support_radius_m, 0.0, 10.0);
+    s.value("removal_support_radius_m", &o->local.removal_support_radius_m, 0.0, 10.0);
     s.value("min_acceptance", &o->local.aligner.min_acceptance, 0.0, 1.0);
     s.value("min_overlap_cells", &o->local.aligner.min_overlap_cells, 0, 1e12);
     s.value("graph_anchor_sigma_m", &o->local.graph.anchor_sigma_m, 1e-6, 100.0);
