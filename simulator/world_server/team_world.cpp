@@ -33,7 +33,6 @@ int formatChangeRow(int index, const MapChange& change, char* out, std::size_t c
 
 core::Result<std::unique_ptr<TeamWorld>> TeamWorld::create(const Scenario& scenario,
                                                            std::uint64_t seed) {
-  if (core::Status valid = scenario.validate(); !valid) return valid;
   core::Result<World> world = core::invalidArgument("unset");
   if (!scenario.layout.static_map_yaml.empty()) {
     auto map = hal::loadRosMap(scenario.layout.static_map_yaml);

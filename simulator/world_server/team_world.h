@@ -40,8 +40,8 @@ struct TeamRobot {
 class TeamWorld {
  public:
   // Builds the world (over the layout's ROS map when it names one), the forklift and every
-  // robot of the scenario (errors: invalid scenario, unreadable map, robot starting in an
-  // obstacle). Robot i's models are seeded from seed and i as the batch runner always did.
+  // robot of a validated scenario (Scenario::validate; errors: unreadable map, bad layout, robot
+  // starting in an obstacle). Robot i's models are seeded from seed and i as the batch runner's.
   static core::Result<std::unique_ptr<TeamWorld>> create(const Scenario& scenario,
                                                          std::uint64_t seed);
   TeamWorld(const TeamWorld&) = delete;

@@ -195,6 +195,7 @@ core::Result<std::unique_ptr<WorldServer>> WorldServer::create(const Scenario& s
                                                                const WorldServerOptions& options,
                                                                ::lcm::LCM* lcm) {
   if (Status s = options.validate(); !s) return s;
+  if (Status s = scenario.validate(); !s) return s;
   const int n = static_cast<int>(scenario.robots.size());
   if (options.first_robot_id + n - 1 > deltamap::header_t::MAX_ROBOT_ID) {
     return core::invalidArgument("robot ids beyond 255: too many robots for the first id");
