@@ -377,6 +377,58 @@ TEST(ScanInserterTest, BeamsWithoutReturnAreFreeUpToMaxFreeRange) {
   EXPECT_EQ(tm.value(g.linear(g.worldToCell(0.025, 1.4))), 1.0);
 }
 
+TEST(ScanInserterTest, BeamsWithoutReturnStopAtTheScansOwnRangeMax) {
+  // 16 × 2 m at 0.1 m, laser at (0.05, 0.05) looking along +x: cell k holds x in [k/10, k/10+0.1).
+  auto gr = GridGeometry::create({-0.1, -0.1, 0.0}, 0.1, 160, 20);
+  ASSERT_TRUE(gr.isOk());
+  const GridGeometry& g = *gr;
+  ScanInsertionOptions opt;
+  opt.max_free_range_m = 12.0;  // longer than the sensor reaches
+  ScanInserter inserter(g, opt);
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  TimeMapOptions to;
+  to.initial_value = 0.0;
+  TimeMap tm(g, to);
+  // Two beams along +x without a return: an overflow and a range beyond range_max (8 m).
+  Scan scan = makeScan(2, 0.0, 0.0, 8.0);
+  scan.flags[0] = kBeamOverflow;
+  scan.ranges_m[0] = 8.0f;
+  scan.ranges_m[1] = 9.5f;
+  ASSERT_FALSE(scan.hasReturn(0));
+  ASSERT_FALSE(scan.hasReturn(1));
+  const Pose2 pose{0.05, 0.05, 0.0};
+  inserter.insert(pose, scan, &grid, &tm);
+  const OccupancyGridOptions o;
+  auto cellAt = [&](double x_m) { return g.linear(g.worldToCell(x_m, 0.05)); };
+  for (double x = 1.0; x <= 7.01; x += 0.5) {
+    EXPECT_EQ(grid.logOdds(cellAt(x)), o.miss_delta) << "x = " << x;
+    EXPECT_EQ(tm.value(cellAt(x)), 1.0) << "x = " << x;
+  }
+  for (double x = 8.5; x <= 11.51; x += 0.5) {
+    EXPECT_EQ(grid.logOdds(cellAt(x)), 0) << "x = " << x;
+    EXPECT_EQ(grid.state(cellAt(x)), CellState::kUnknown) << "x = " << x;
+    EXPECT_EQ(tm.value(cellAt(x)), 0.0) << "x = " << x;
+  }
+  // Nothing at all beyond range_max (plus the end cell) was touched, in either layer.
+  const std::int64_t last = cellAt(0.05 + 8.0);
+  for (std::int64_t i = 0; i < g.cellCount(); ++i) {
+    const CellIndex c = g.fromLinear(i);
+    if (c.cy == last / g.width() && c.cx <= last % g.width()) continue;
+    ASSERT_EQ(grid.logOdds(i), 0) << "cell " << c.cx << ", " << c.cy;
+    ASSERT_EQ(tm.value(i), 0.0) << "cell " << c.cx << ", " << c.cy;
+  }
+  EXPECT_LE(inserter.dirtyWindow().x1, static_cast<int>(last % g.width()) + 1);
+  EXPECT_EQ(inserter.skippedBeams(), 0u);
+  // A scan that reaches 12 m traces the same beams the full max_free_range_m.
+  Scan far = scan;
+  far.range_max_m = 30.0f;
+  far.ranges_m[1] = 31.0f;
+  OccupancyGrid grid_far(g, OccupancyGridOptions{});
+  inserter.insert(pose, far, &grid_far, nullptr);
+  EXPECT_EQ(grid_far.logOdds(cellAt(11.5)), o.miss_delta);
+  EXPECT_EQ(grid_far.logOdds(cellAt(12.5)), 0);
+}
+
 TEST(ScanInserterTest, NonFinitePoseIsRefused) {
   const GridGeometry g = geometry();
   ScanInserter inserter(g, ScanInsertionOptions{});

@@ -1,11 +1,13 @@
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "core/grid/ray_tracer.h"
 #include "core/matching/ceres_scan_matcher.h"
 #include "core/matching/likelihood_field.h"
 #include "core/matching/pose_tracker.h"
@@ -604,6 +606,212 @@ TEST(PoseTrackerTest, PerScanPathDoesNotAllocate) {
   }
   EXPECT_EQ(allocations, 0);
   EXPECT_LT(max_error, 0.03);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Consistency gate: a corridor (two long walls along x, no end walls in reach) whose only
+// perpendicular feature is a short stub on the south wall; in the world a box stands in front
+// of the stub, hiding it, with faces 0.5 m from the stub's: within the field's reach, so
+// matched they pull the pose along the corridor, where the walls leave x to odometry.
+
+struct Corridor {
+  Corridor()
+      : geometry(GridGeometry::create(Pose2{-0.525, -0.225}, 0.05, 640, 100).value()),
+        map(testing::rasterize(mapBoxes(), geometry)),
+        world(testing::rasterize(worldBoxes(), geometry)),
+        field(geometry, fieldOptions()) {
+    EXPECT_TRUE(field.rebuild(map).isOk());
+  }
+  static std::vector<Box> mapBoxes() {
+    return {{0.0, 0.0, 30.0, 0.2}, {0.0, 4.0, 30.0, 4.2}, {20.0, 0.2, 20.2, 1.2}};
+  }
+  static Box box() { return {19.5, 0.2, 20.0, 1.4}; }
+  static std::vector<Box> worldBoxes() {
+    std::vector<Box> b = mapBoxes();
+    b.push_back(box());
+    return b;
+  }
+  static LikelihoodFieldOptions fieldOptions() {
+    LikelihoodFieldOptions o;
+    o.max_distance_m = 0.8;  // the box faces are within reach of the stub's
+    return o;
+  }
+  GridGeometry geometry;
+  OccupancyGrid map;    // what the robot has
+  OccupancyGrid world;  // what the laser sees: the map plus the box
+  LikelihoodField field;
+};
+
+const Corridor& corridor() {
+  static const Corridor* c = new Corridor();
+  return *c;
+}
+
+// 361 beams over 180° cast in `grid` (core's castRay) from T_world_laser; no hit: overflow.
+Scan castScan(const OccupancyGrid& grid, const Pose2& T_world_laser) {
+  const testing::LaserModel laser;
+  Scan scan;
+  scan.beam_count = laser.beam_count;
+  scan.angle_min_rad = laser.angle_min_rad;
+  scan.angle_increment_rad = laser.angle_increment_rad;
+  scan.range_min_m = laser.range_min_m;
+  scan.range_max_m = laser.range_max_m;
+  for (int i = 0; i < laser.beam_count; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const RayCastResult ray = castRay(grid, T_world_laser.x_m, T_world_laser.y_m,
+                                      T_world_laser.theta_rad + scan.angle(i), laser.range_max_m);
+    if (ray.hit && ray.range_m < laser.range_max_m && ray.range_m >= laser.range_min_m) {
+      scan.ranges_m[k] = static_cast<float>(ray.range_m);
+      scan.flags[k] = kBeamOk;
+    } else {
+      scan.ranges_m[k] = static_cast<float>(laser.range_max_m);
+      scan.flags[k] = kBeamOverflow;
+    }
+  }
+  return scan;
+}
+
+// Matched beams (every stride-th with a return) whose end point lies on the box.
+int beamsOnTheBox(const Scan& scan, const Pose2& T_world_laser, int stride) {
+  const Box b = Corridor::box();
+  int n = 0;
+  for (int i = 0; i < scan.beam_count; i += stride) {
+    if (!scan.hasReturn(i)) continue;
+    const double r = scan.ranges_m[static_cast<std::size_t>(i)], a = scan.angle(i);
+    double x, y;
+    T_world_laser.transformPoint(r * std::cos(a), r * std::sin(a), &x, &y);
+    if (x > b.x0 - 0.06 && x < b.x1 && y > b.y0 && y < b.y1 + 0.06) ++n;
+  }
+  return n;
+}
+
+int beamsWithReturn(const Scan& scan, int stride) {
+  int n = 0;
+  for (int i = 0; i < scan.beam_count; i += stride) n += scan.hasReturn(i) ? 1 : 0;
+  return n;
+}
+
+struct CorridorRun {
+  double final_error_m = 0.0;
+  double max_error_m = 0.0;
+  int scans_seeing_box = 0;
+  int gated_scans_seeing_box = 0;  // ... of which the gate left beams out
+  int lost_scans = 0;
+};
+
+// 50 scans along the corridor centre line (x 13 → 17 m) with exact odometry, the map given to
+// the tracker or not.
+CorridorRun runCorridor(const PoseTrackerOptions& options, bool pass_map) {
+  const Corridor& c = corridor();
+  PoseTracker tracker(options);
+  const Pose2 T_odom_map{3.0, -1.0, 0.3};  // the odometry frame is arbitrary
+  Pose2 truth{13.0, 2.1, 0.0};
+  tracker.initialize(truth, T_odom_map.compose(truth));
+  CorridorRun run;
+  for (int k = 1; k <= 50; ++k) {
+    truth = Pose2{13.0 + 0.08 * k, 2.1, 0.0};
+    const Pose2 laser = truth.compose(options.T_robot_laser);
+    const Scan scan = castScan(c.world, laser);
+    const TrackingEstimate& e =
+        tracker.onScan(&c.field, scan, T_odom_map.compose(truth), pass_map ? &c.map : nullptr);
+    const double err = translationError(e.T_map_robot, truth);
+    run.max_error_m = std::max(run.max_error_m, err);
+    run.final_error_m = err;
+    if (e.state != TrackingState::kTracking) ++run.lost_scans;
+    if (beamsOnTheBox(scan, laser, options.beam_stride) > 0) {
+      ++run.scans_seeing_box;
+      if (tracker.inconsistentBeams() > 0) ++run.gated_scans_seeing_box;
+    }
+    if (!pass_map || options.consistency_abs_m <= 0.0) {
+      EXPECT_EQ(tracker.inconsistentBeams(), 0);
+    }
+  }
+  return run;
+}
+
+TEST(PoseTrackerTest, ConsistencyGateKeepsAnUnmappedBoxFromDraggingThePoseAlongACorridor) {
+  PoseTrackerOptions o;
+  o.T_robot_laser = Pose2{0.15, 0.0, 0.0};
+  const CorridorRun gated = runCorridor(o, true);
+  const CorridorRun no_map = runCorridor(o, false);
+  PoseTrackerOptions off = o;
+  off.consistency_abs_m = 0.0;
+  const CorridorRun disabled = runCorridor(off, true);
+  std::printf(
+      "corridor with an unmapped box: final error gated %.4f m (max %.4f), without the map "
+      "%.4f m (max %.4f), gate disabled %.4f m; %d scans see the box\n",
+      gated.final_error_m, gated.max_error_m, no_map.final_error_m, no_map.max_error_m,
+      disabled.final_error_m, gated.scans_seeing_box);
+  EXPECT_GE(gated.scans_seeing_box, 40);  // the box is in view nearly all the way
+  EXPECT_EQ(gated.gated_scans_seeing_box, gated.scans_seeing_box);
+  EXPECT_LT(gated.final_error_m, 0.03);
+  EXPECT_LT(gated.max_error_m, 0.03);
+  EXPECT_EQ(gated.lost_scans, 0);
+  // Without the map nothing is left out, and the same scans are matched either way.
+  EXPECT_EQ(no_map.scans_seeing_box, gated.scans_seeing_box);
+  EXPECT_EQ(disabled.final_error_m, no_map.final_error_m);
+}
+
+TEST(PoseTrackerTest, ConsistencyGateStandsAsideWhenThePredictionIsFarOff) {
+  const Corridor& c = corridor();
+  const Pose2 truth{15.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth);  // the map explains every beam at the truth
+  const int candidates = beamsWithReturn(scan, PoseTrackerOptions().beam_stride);
+  ASSERT_GT(candidates, 60);
+  // The prediction 0.25 m off sideways and turned by 0.05 rad: the ranges to both walls change
+  // by more than the tolerance for most beams.
+  const Pose2 predicted{15.0, 2.35, 0.05};
+  PoseTrackerOptions measure;
+  measure.min_consistent_fraction = 0.0;  // gate whatever is left
+  measure.min_points = 3;
+  PoseTracker probe(measure);
+  probe.initialize(predicted, Pose2{});
+  probe.onScan(&c.field, scan, Pose2{}, &c.map);
+  const int consistent = candidates - probe.inconsistentBeams();
+  std::printf("far-off prediction: %d of %d beams consistent\n", consistent, candidates);
+  ASSERT_GT(probe.inconsistentBeams(), 0);
+  ASSERT_EQ(probe.matchedBeams(), consistent);
+  ASSERT_GE(consistent, 20);  // enough for min_points: it is the fraction that decides below
+  ASSERT_LT(consistent, PoseTrackerOptions().min_consistent_fraction * candidates);
+  // Default fraction: the gate stands aside and every beam is matched.
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(predicted, Pose2{});
+  tracker.onScan(&c.field, scan, Pose2{}, &c.map);
+  EXPECT_EQ(tracker.inconsistentBeams(), 0);
+  EXPECT_EQ(tracker.matchedBeams(), candidates);
+  // At the truth every beam is consistent: nothing is left out either.
+  PoseTracker at_truth(measure);
+  at_truth.initialize(truth, Pose2{});
+  at_truth.onScan(&c.field, scan, Pose2{}, &c.map);
+  EXPECT_EQ(at_truth.inconsistentBeams(), 0);
+  EXPECT_EQ(at_truth.matchedBeams(), candidates);
+}
+
+TEST(PoseTrackerTest, ConsistencyGateOptionsValidate) {
+  const double nan = std::nan("");
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double v : {-0.01, nan, inf}) {
+    PoseTrackerOptions o;
+    o.consistency_abs_m = v;
+    EXPECT_FALSE(o.validate().isOk()) << "consistency_abs_m " << v;
+    o = PoseTrackerOptions();
+    o.consistency_rel = v;
+    EXPECT_FALSE(o.validate().isOk()) << "consistency_rel " << v;
+  }
+  for (const double v : {-0.01, 1.01, nan}) {
+    PoseTrackerOptions o;
+    o.min_consistent_fraction = v;
+    const Status s = o.validate();
+    EXPECT_FALSE(s.isOk()) << "min_consistent_fraction " << v;
+    EXPECT_NE(s.message().find("consisten"), std::string::npos) << s.message();
+  }
+  PoseTrackerOptions edges;
+  edges.consistency_abs_m = 0.0;  // disables the gate
+  edges.consistency_rel = 0.0;
+  edges.min_consistent_fraction = 1.0;
+  EXPECT_TRUE(edges.validate().isOk());
+  edges.min_consistent_fraction = 0.0;
+  EXPECT_TRUE(edges.validate().isOk());
 }
 
 }  // namespace

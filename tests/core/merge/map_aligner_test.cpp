@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "tests/core/merge/merge_test_maps.h"
@@ -257,6 +258,105 @@ TEST(MapAlignerTest, LocalAlignmentStaysInsideTheSearchRegion) {
   AlignmentPrior bad = prior;
   bad.search_radius_m = -1.0;
   EXPECT_FALSE(MapAligner(MapAlignerOptions{}).alignLocal(c.map, c.second, bad).isOk());
+}
+
+// A corridor along x (walls 2 cells thick, unknown behind them) with 2 × 2 posts every 5
+// cells along the south wall, over the whole map: a crop of it looks the same shifted by one
+// period (0.25 m) along the corridor.
+TriStateGrid postCorridor() {
+  TriStateGrid g = makeGrid({}, kRes, 240, 80, kUnk);
+  testing::fillRect(&g, 0, 18, 240, 20, testing::kOcc);
+  testing::fillRect(&g, 0, 20, 240, 60, kFree);
+  testing::fillRect(&g, 0, 60, 240, 62, testing::kOcc);
+  for (int x = 0; x + 2 <= 240; x += 5) testing::fillRect(&g, x, 20, x + 2, 22, testing::kOcc);
+  return g;
+}
+
+// A crop of `map` (same world frame: the truth is the identity), as a local Δ-map comes.
+TriStateGrid cropOf(const TriStateGrid& map, double x0_m, double y0_m, int w, int h) {
+  const GridGeometry g = GridGeometry::create(Pose2{x0_m, y0_m, 0.0}, kRes, w, h).value();
+  return resample(map, g, Pose2{});
+}
+
+TEST(MapAlignerTest, PriorMarginKeepsThePriorInARepetitiveScene) {
+  const TriStateGrid map = postCorridor();
+  const TriStateGrid delta = cropOf(map, 3.0, 0.5, 100, 60);
+  AlignmentPrior prior;  // at the truth (identity)
+  prior.search_radius_m = 0.6;
+  prior.search_angle_rad = 0.05;
+  MapAligner aligner(MapAlignerOptions{});
+  // The scene really is repetitive: without a preference a shift by whole periods scores
+  // about as well as the truth.
+  const Result<AlignmentResult> free_search = aligner.alignLocal(map, delta, prior);
+  ASSERT_TRUE(free_search.isOk()) << free_search.status().toString();
+  ASSERT_FALSE(free_search->hypotheses.empty());
+  const double best_score = free_search->hypotheses.front().score;
+  ASSERT_GT(best_score, 0.0);
+  bool shifted_rival = false;
+  for (const Hypothesis& h : free_search->hypotheses) {
+    const double shift_cells = std::abs(h.x_m) / kRes;
+    if (shift_cells > 4.0 && std::abs(h.y_m) < kRes && h.score >= 0.9 * best_score) {
+      shifted_rival = true;
+    }
+  }
+  EXPECT_TRUE(shifted_rival) << free_search->reason;
+  std::printf("repetitive corridor, no prior margin: %s at (%.3f, %.3f, %.4f)\n",
+              free_search->reason.c_str(), free_search->x_m, free_search->y_m,
+              free_search->theta_rad);
+  // With the margin the prior is kept, exactly, and accepted (the ambiguity gate stands aside).
+  for (const double offset_m : {0.0, 0.01}) {  // the truth, and a fifth of a cell beside it
+    AlignmentPrior with_margin = prior;
+    with_margin.T_first_second = Pose2{offset_m, 0.0, 0.0};
+    with_margin.prior_margin = 0.15;
+    const Result<AlignmentResult> r = aligner.alignLocal(map, delta, with_margin);
+    ASSERT_TRUE(r.isOk()) << r.status().toString();
+    EXPECT_TRUE(r->accepted) << r->reason;
+    EXPECT_NE(r->reason.find("at the prior"), std::string::npos) << r->reason;
+    EXPECT_NEAR(r->x_m, offset_m, 1e-6) << r->reason;
+    EXPECT_NEAR(r->y_m, 0.0, 1e-6) << r->reason;
+    EXPECT_NEAR(r->theta_rad, 0.0, 1e-6) << r->reason;
+    EXPECT_GT(r->acceptance, 0.95);
+  }
+}
+
+TEST(MapAlignerTest, PriorMarginIsBeatenByAClearlyBetterShift) {
+  // A non-repetitive warehouse crop; the prior 3 cells off the truth along x.
+  const TriStateGrid map = makeWarehouse(260, 220, kRes, 51);
+  const TriStateGrid delta = cropOf(map, 3.0, 2.5, 120, 110);
+  AlignmentPrior prior;
+  prior.T_first_second = Pose2{3 * kRes, 0.0, 0.0};
+  prior.search_radius_m = 0.5;
+  prior.search_angle_rad = 0.05;
+  prior.prior_margin = 0.15;
+  // At the prior the overlay still agrees fairly well, yet not well enough to be kept.
+  const Result<TransformedAgreement> at_prior =
+      transformedAgreement(map, delta, prior.T_first_second);
+  ASSERT_TRUE(at_prior.isOk());
+  const Result<AlignmentResult> r = MapAligner(MapAlignerOptions{}).alignLocal(map, delta, prior);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  std::printf("prior 3 cells off: acceptance at the prior %.4f; %s at (%.4f, %.4f, %.5f)\n",
+              at_prior->index(), r->reason.c_str(), r->x_m, r->y_m, r->theta_rad);
+  EXPECT_TRUE(r->accepted) << r->reason;
+  EXPECT_EQ(r->reason.find("at the prior"), std::string::npos) << r->reason;
+  EXPECT_LE(std::hypot(r->x_m, r->y_m), 0.5 * kRes) << r->reason;
+  EXPECT_LE(std::abs(r->theta_rad), 0.5 * kPi / 180.0) << r->reason;
+}
+
+TEST(MapAlignerTest, PriorMarginMustBeFiniteAndNonNegative) {
+  const TriStateGrid map = postCorridor();
+  const TriStateGrid delta = cropOf(map, 3.0, 0.5, 100, 60);
+  MapAligner aligner(MapAlignerOptions{});
+  for (const double margin : {-0.01, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    AlignmentPrior prior;
+    prior.prior_margin = margin;
+    const Result<AlignmentResult> r = aligner.alignLocal(map, delta, prior);
+    ASSERT_FALSE(r.isOk()) << margin;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << margin;
+    EXPECT_NE(r.status().message().find("prior_margin"), std::string::npos) << r.status().message();
+  }
+  AlignmentPrior zero;  // 0: no preference, valid
+  zero.prior_margin = 0.0;
+  EXPECT_TRUE(aligner.alignLocal(map, delta, zero).isOk());
 }
 
 TEST(TransformedAgreementTest, CountsKnownOverlapOnly) {

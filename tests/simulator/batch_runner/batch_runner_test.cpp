@@ -1,10 +1,13 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "hal/files/ros_map.h"
 #include "simulator/batch_runner/batch_runner.h"
@@ -323,6 +326,120 @@ TEST(BrainFactoryTest, RunnerHostsARegisteredBrain) {
     EXPECT_EQ(r.final_acceptance, -1.0);  // no map
     EXPECT_NEAR(r.distance_m, 0.3 * 2.0, 0.15);
   }
+}
+
+// The Δ-mapping brain behind a forwarding shell that reports, when the runner destroys it,
+// how many local Δ-mapping jobs it ran and the audit it kept (the runner owns its brains).
+struct AuditProbe {
+  int brains = 0;
+  std::uint64_t jobs_run = 0;
+  std::string audit;
+};
+AuditProbe g_audit;
+
+class AuditedDeltaMapperBrain final : public RobotBrain {
+ public:
+  explicit AuditedDeltaMapperBrain(std::unique_ptr<RobotBrain> inner)
+      : inner_(std::move(inner)), brain_(static_cast<DeltaMapperBrain*>(inner_.get())) {
+    ++g_audit.brains;
+  }
+  ~AuditedDeltaMapperBrain() override {
+    g_audit.jobs_run = brain_->stats().jobs_run;
+    g_audit.audit = brain_->auditCsv();
+  }
+  void onScan(const core::Scan& scan, const core::Odometry& odometry) override {
+    inner_->onScan(scan, odometry);
+  }
+  void onOdometry(const core::Odometry& odometry) override { inner_->onOdometry(odometry); }
+  void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override {
+    inner_->onPeerMessage(from, data, size);
+  }
+  core::Pose2 estimatedPose() const override { return inner_->estimatedPose(); }
+  void velocityCommand(double* v, double* w) override { inner_->velocityCommand(v, w); }
+  const core::OccupancyGrid* map() const override { return inner_->map(); }
+  const core::TimeMap* timeMap() const override { return inner_->timeMap(); }
+  void onStall() override { inner_->onStall(); }
+  std::string auditCsv() const override { return inner_->auditCsv(); }
+
+ private:
+  std::unique_ptr<RobotBrain> inner_;
+  DeltaMapperBrain* brain_;
+};
+
+TEST(BatchRunnerTest, DeltaMapperRobotWritesOneAuditRowPerJob) {
+  BrainFactory::instance().add("audited_delta_mapper", [](const BrainContext& c) {
+    auto inner = DeltaMapperBrain::create(c);
+    if (!inner.isOk()) return inner;
+    return core::Result<std::unique_ptr<RobotBrain>>(
+        std::make_unique<AuditedDeltaMapperBrain>(std::move(*inner)));
+  });
+  Scenario sc = shortScenario();
+  sc.duration_s = 120.0;  // a few simulated seconds per wall-clock tenth
+  sc.forklift.start_s = 1.0;
+  sc.forklift.period_s = 1.0;
+  sc.robots.resize(2);
+  sc.robots[0].brain = "audited_delta_mapper";
+  sc.robots[1].brain = "wander";
+  g_audit = {};
+  RunnerOptions opt;
+  opt.progress = false;
+  opt.write_maps = false;
+  const std::string out = outDir("audit");
+  RunResult rr;
+  ASSERT_TRUE(runOnce(sc, 11, out, opt, &rr, nullptr).isOk());
+  ASSERT_EQ(g_audit.brains, 1);
+  std::printf("audit run: %d changes, %llu local Δ-mapping jobs\n", rr.changes,
+              static_cast<unsigned long long>(g_audit.jobs_run));
+  ASSERT_GE(g_audit.jobs_run, 1u);  // the scenario is short, yet some job must have run
+  const std::string name0 = sc.robots[0].name, name1 = sc.robots[1].name;
+  const std::string path = out + "/audit_" + name0 + ".csv";
+  ASSERT_TRUE(std::filesystem::exists(path));
+  const std::string csv = readAll(path);
+  EXPECT_EQ(csv, g_audit.audit);
+  const std::string header =
+      "t_s,scans,accepted,dx_m,dy_m,dtheta_rad,acceptance,unsupported,suppressed,flipped,"
+      "now_right,now_wrong,occ_to_free_wrong,free_to_occ_wrong,tracked_err_max_m,"
+      "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,reason\n";
+  ASSERT_EQ(csv.substr(0, header.size()), header);
+  const long columns = std::count(header.begin(), header.end(), ',') + 1;
+  std::istringstream lines(csv.substr(header.size()));
+  std::string line;
+  std::uint64_t rows = 0;
+  int merged_rows = 0;
+  while (std::getline(lines, line)) {
+    ++rows;
+    ASSERT_EQ(std::count(line.begin(), line.end(), ',') + 1, columns) << line;
+    std::vector<std::string> f;
+    std::istringstream fields(line);
+    for (std::string v; std::getline(fields, v, ',');) f.push_back(v);
+    ASSERT_EQ(static_cast<long>(f.size()), columns) << line;  // the reason is never empty
+    EXPECT_GT(std::stod(f[0]), 0.0) << line;
+    EXPECT_LE(std::stod(f[0]), sc.duration_s + 1.0) << line;
+    EXPECT_GE(std::stoi(f[1]), 1) << line;  // scans of the episode
+    ASSERT_TRUE(f[2] == "0" || f[2] == "1") << line;
+    const long long flipped = std::stoll(f[9]), right = std::stoll(f[10]),
+                    wrong = std::stoll(f[11]), eroded = std::stoll(f[12]),
+                    phantom = std::stoll(f[13]);
+    EXPECT_EQ(flipped, right + wrong) << line;
+    EXPECT_LE(eroded + phantom, wrong) << line;
+    if (f[2] == "1") {
+      ++merged_rows;
+      EXPECT_GT(flipped, 0) << line;
+      EXPECT_EQ(f[18].rfind("accepted", 0), 0u) << line;
+    } else {
+      EXPECT_EQ(flipped, 0) << line;
+    }
+    // Ground-truth pose errors were found for the episode's scans (-1 would mean none).
+    EXPECT_GE(std::stod(f[14]), 0.0) << line;
+    EXPECT_GE(std::stod(f[16]), 0.0) << line;
+  }
+  std::printf("audit: %llu rows, %d of them merges\n", static_cast<unsigned long long>(rows),
+              merged_rows);
+  EXPECT_EQ(rows, g_audit.jobs_run);
+  EXPECT_EQ(csv.back(), '\n');
+  // The wander robot keeps no audit: no file for it.
+  EXPECT_FALSE(std::filesystem::exists(out + "/audit_" + name1 + ".csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/robot_" + name1 + ".csv"));
 }
 
 TEST(BrainFactoryTest, UnknownBrainAndBlockedStartAreErrors) {

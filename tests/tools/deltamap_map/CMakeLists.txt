@@ -1,2 +1,2 @@
-deltamap_test(tools_deltamap_map_test SOURCES deltamap_map_test.cpp DEPS ${OpenCV_LIBS})
+deltamap_test(tools_deltamap_map_test SOURCES deltamap_map_test.cpp DEPS deltamap_hal_files ${OpenCV_LIBS})
 add_dependencies(tools_deltamap_map_test deltamap_map)

@@ -8,6 +8,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "hal/files/png_codec.h"
+#include "hal/files/ros_map.h"
+
 namespace {
 
 const std::string kBinary = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-map";
@@ -154,6 +157,75 @@ TEST(DeltamapMapToolTest, PngRendersTheMap) {
   EXPECT_EQ(image.cols, 1165);
   EXPECT_EQ(image.rows, 945);
   EXPECT_EQ(image.type(), CV_8UC1);
+}
+
+// A 24 × 16 map: free inside, unknown in the left three columns.
+deltamap::core::ProbabilityGrid smallMap() {
+  deltamap::core::ProbabilityGrid m;
+  m.geometry = *deltamap::core::GridGeometry::create({1.0, -2.0, 0.0}, 0.1, 24, 16);
+  m.cells.assign(24 * 16, 0);
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 3; ++x) m.cells[y * 24 + x] = -1;
+  }
+  return m;
+}
+
+TEST(DeltamapMapToolTest, DiffWritesADifferencePicture) {
+  TempDir dir;
+  deltamap::core::ProbabilityGrid a = smallMap(), b = smallMap();
+  auto at = [](int x, int y) { return static_cast<std::size_t>(y) * 24 + x; };
+  a.cells[at(5, 2)] = 100;   // occupied only in a (free in b): red
+  b.cells[at(9, 12)] = 100;  // occupied only in b: blue
+  a.cells[at(14, 7)] = 100;  // occupied in both: black
+  b.cells[at(14, 7)] = 100;
+  b.cells[at(1, 4)] = 0;  // free in b, unknown in a: light yellow
+  ASSERT_TRUE(deltamap::hal::saveRosMap(dir.file("a.yaml"), a).isOk());
+  ASSERT_TRUE(deltamap::hal::saveRosMap(dir.file("b.yaml"), b).isOk());
+  const ToolRun r = run(dir, "diff " + q(dir.file("a.yaml")) + " " + q(dir.file("b.yaml")) +
+                                 " --png " + q(dir.file("diff.png")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("disagree:         2\n"), std::string::npos) << r.out;
+  const std::string png = readAll(dir.file("diff.png"));
+  ASSERT_GE(png.size(), 8u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  const auto image = deltamap::hal::decodePng(png, 1 << 20);
+  ASSERT_TRUE(image.isOk()) << image.status().toString();
+  ASSERT_EQ(image->width, 24);
+  ASSERT_EQ(image->height, 16);
+  ASSERT_EQ(image->channels, 3);
+  // Image row 0 is the map's top row (max y).
+  auto pixel = [&](int x, int y) {
+    const std::size_t i = (static_cast<std::size_t>(15 - y) * 24 + x) * 3;
+    return std::string{static_cast<char>(image->pixels[i]), static_cast<char>(image->pixels[i + 1]),
+                       static_cast<char>(image->pixels[i + 2])};
+  };
+  auto rgb = [](int red, int green, int blue) {
+    return std::string{static_cast<char>(red), static_cast<char>(green), static_cast<char>(blue)};
+  };
+  EXPECT_EQ(pixel(5, 2), rgb(230, 0, 0));
+  EXPECT_EQ(pixel(9, 12), rgb(0, 60, 255));
+  EXPECT_EQ(pixel(14, 7), rgb(0, 0, 0));
+  EXPECT_EQ(pixel(1, 4), rgb(250, 240, 170));
+  EXPECT_EQ(pixel(20, 10), rgb(254, 254, 254));  // free in both
+  EXPECT_EQ(pixel(0, 0), rgb(205, 205, 205));    // unknown in both
+  int red = 0;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 24; ++x) red += pixel(x, y) == rgb(230, 0, 0);
+  }
+  EXPECT_EQ(red, 1);
+  // Without --png no picture is written.
+  std::filesystem::remove(dir.file("diff.png"));
+  const ToolRun plain = run(dir, "diff " + q(dir.file("a.yaml")) + " " + q(dir.file("b.yaml")));
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.file(""))) {
+    EXPECT_NE(entry.path().extension(), ".png") << entry.path();
+  }
+  // An unwritable picture is a one-line error.
+  const ToolRun bad = run(dir, "diff " + q(dir.file("a.yaml")) + " " + q(dir.file("b.yaml")) +
+                                   " --png " + q(dir.file("no/such/dir/diff.png")));
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_EQ(lineCount(bad.err), 1) << bad.err;
+  EXPECT_EQ(bad.err.rfind("deltamap-map: ", 0), 0u) << bad.err;
 }
 
 TEST(DeltamapMapToolTest, ConvertToScaleRoundTripsThroughDiff) {
