@@ -37,6 +37,29 @@ struct PoseTrackerOptions {
   // Fewer consistent beams than this fraction of the candidates (the prediction itself is
   // off): every beam is matched.
   double min_consistent_fraction = 0.4;
+  // Beyond the paper: relocalisation of a lost robot. Every relocalize_every_scans scans while
+  // lost, the poses of a window around the estimate (±relocalize_window_m, ±relocalize_window_rad,
+  // steps relocalize_step_m / relocalize_step_rad) are scored by the mean endpoint likelihood;
+  // the best one seeds a match, which is taken when its quality reaches recover_quality and no
+  // distinct pose (≥ 4 steps away) scores within relocalize_max_ambiguity of it. The
+  // recovery hysteresis then runs as usual. 0 scans disables.
+  int relocalize_every_scans = 10;
+  double relocalize_window_m = 2.0;
+  double relocalize_window_rad = 0.5;
+  double relocalize_step_m = 0.10;
+  double relocalize_step_rad = 0.025;
+  double relocalize_max_ambiguity = 0.9;
+  // Beyond the paper: odometry watchdog. Over the last odometry_window_scans scans, the
+  // estimate's motion may differ from the odometry's by at most odometry_window_abs_m +
+  // odometry_window_rel · distance and odometry_window_rad: wheel odometry is good over a few
+  // seconds, so a larger difference means the matcher locked onto a wrong place (it can hold
+  // the estimate still while the robot drives on, with a good match quality). The corrections
+  // of the window are then dropped (the estimate continues from the window's start by
+  // odometry) and the tracker reports itself lost. 0 scans disables.
+  int odometry_window_scans = 20;
+  double odometry_window_abs_m = 0.15;
+  double odometry_window_rel = 0.05;
+  double odometry_window_rad = 0.10;
   Status validate() const;
 };
 
@@ -75,6 +98,11 @@ class PoseTracker {
                                  const Pose2& T_odom_robot, const OccupancyGrid* map = nullptr);
   // Beams matched in the last scan, and how many the consistency gate left out.
   int matchedBeams() const { return points_.count; }
+  // Relocalisation searches run and taken (see PoseTrackerOptions::relocalize_every_scans).
+  int relocalizationSearches() const { return relocalize_searches_; }
+  int relocalizations() const { return relocalizations_; }
+  // Times the odometry watchdog dropped a window of corrections.
+  int watchdogTrips() const { return watchdog_trips_; }
   int inconsistentBeams() const { return inconsistent_; }
 
   const TrackingEstimate& estimate() const { return estimate_; }
@@ -93,6 +121,23 @@ class PoseTracker {
   int bad_streak_ = 0;
   int good_streak_ = 0;
   int inconsistent_ = 0;
+  int lost_scans_ = 0;
+  int relocalize_searches_ = 0;
+  int relocalizations_ = 0;
+  int watchdog_trips_ = 0;
+  // Ring of (estimate, odometry) after each scan, for the odometry watchdog.
+  static constexpr int kMaxWindow = 64;
+  std::array<Pose2, kMaxWindow> window_est_{};
+  std::array<Pose2, kMaxWindow> window_odom_{};
+  int window_count_ = 0;
+  int window_next_ = 0;
+  // Checks the estimate's motion over the window against odometry; on a trip, resets the
+  // estimate from the window's start by odometry and returns true.
+  bool odometryWatchdog(const Pose2& T_odom_robot);
+
+  // Searches the relocalisation window around `guess`; true with *found when a match there is
+  // good and unambiguous.
+  bool relocalize(const LikelihoodField& field, const Pose2& guess, ScanMatchResult* found);
   std::array<std::uint8_t, kMaxBeams> keep_{};
 
   // Marks in keep_ the beams consistent with the map at T_map_robot; returns how many of the

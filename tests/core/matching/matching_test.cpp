@@ -814,5 +814,74 @@ TEST(PoseTrackerTest, ConsistencyGateOptionsValidate) {
   EXPECT_TRUE(edges.validate().isOk());
 }
 
+TEST(PoseTrackerTest, LostTrackerRelocalizesWithinItsWindow) {
+  const Corridor& c = corridor();
+  PoseTrackerOptions o;  // laser at the robot's origin
+  const Pose2 truth{19.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth);  // the stub ahead fixes x, the walls y and θ
+  PoseTracker tracker(o);
+  // Started 1.2 m sideways and 0.3 rad off, beyond the field's reach: no ordinary match there.
+  tracker.initialize(Pose2{19.0, 3.3, 0.3}, Pose2{});
+  bool was_lost = false;
+  for (int i = 0; i < 40; ++i) {
+    tracker.onScan(&c.field, scan, Pose2{}, &c.map);
+    was_lost = was_lost || tracker.state() == TrackingState::kLost;
+  }
+  const Pose2 e = truth.between(tracker.estimate().T_map_robot);
+  std::printf("relocalisation: %d searches, %d taken, error %.4f m / %.4f rad\n",
+              tracker.relocalizationSearches(), tracker.relocalizations(), std::hypot(e.x_m, e.y_m),
+              e.theta_rad);
+  EXPECT_TRUE(was_lost);
+  EXPECT_GE(tracker.relocalizations(), 1);
+  EXPECT_EQ(tracker.state(), TrackingState::kTracking);
+  EXPECT_LT(std::hypot(e.x_m, e.y_m), 0.05);
+  EXPECT_LT(std::abs(e.theta_rad), 0.01);
+  // Disabled: the tracker stays lost where it was.
+  PoseTrackerOptions off = o;
+  off.relocalize_every_scans = 0;
+  PoseTracker stuck(off);
+  stuck.initialize(Pose2{19.0, 3.3, 0.3}, Pose2{});
+  for (int i = 0; i < 40; ++i) stuck.onScan(&c.field, scan, Pose2{}, &c.map);
+  EXPECT_EQ(stuck.relocalizations(), 0);
+  EXPECT_EQ(stuck.state(), TrackingState::kLost);
+}
+
+TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseAgainstOdometry) {
+  const Corridor& c = corridor();
+  PoseTrackerOptions o;
+  const Pose2 truth{19.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth);
+  PoseTracker tracker(o);
+  tracker.initialize(truth, Pose2{});
+  // Odometry reports a turn of 0.01 rad per scan while every scan says the robot stands still:
+  // the walls hold the heading, which the watchdog refuses once the window's heading differs
+  // from odometry's by more than 0.1 rad.
+  int tripped_at = -1;
+  for (int i = 1; i <= 40 && tripped_at < 0; ++i) {
+    tracker.onScan(&c.field, scan, Pose2{0.0, 0.0, 0.01 * i}, &c.map);
+    if (tracker.watchdogTrips() > 0) tripped_at = i;
+  }
+  std::printf("watchdog tripped at scan %d, heading %.4f rad\n", tripped_at,
+              tracker.estimate().T_map_robot.theta_rad);
+  ASSERT_GT(tripped_at, 0);
+  EXPECT_LE(tripped_at, 2 * o.odometry_window_scans);
+  EXPECT_EQ(tracker.state(), TrackingState::kLost);
+  // The estimate continued from the window's start by odometry: it turned with it.
+  EXPECT_GT(tracker.estimate().T_map_robot.theta_rad, 0.1);
+  // Odometry and scans that agree never trip it.
+  PoseTracker calm(o);
+  calm.initialize(truth, Pose2{});
+  for (int i = 0; i < 60; ++i) calm.onScan(&c.field, scan, Pose2{}, &c.map);
+  EXPECT_EQ(calm.watchdogTrips(), 0);
+  EXPECT_EQ(calm.state(), TrackingState::kTracking);
+  // Options are checked.
+  PoseTrackerOptions bad = o;
+  bad.odometry_window_scans = 65;
+  EXPECT_FALSE(bad.validate().isOk());
+  bad = o;
+  bad.relocalize_step_m = 0.0;
+  EXPECT_FALSE(bad.validate().isOk());
+}
+
 }  // namespace
 }  // namespace deltamap::core
