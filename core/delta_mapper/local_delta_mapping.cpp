@@ -152,6 +152,8 @@ Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& m
               verdicts_.begin() + static_cast<std::ptrdiff_t>(i) * kMaxBeams);
   }
   count_ = store.size();
+  suppressed_cells_ = 0;
+  unsupported_cells_ = 0;
   std::memcpy(snapshot_.mutableData().data(), map.data().data(),
               map.data().size() * sizeof(std::int16_t));
   accepted_ = false;
@@ -162,6 +164,9 @@ Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& m
 
 Status LocalDeltaMappingJob::run() {
   accepted_ = false;
+  aligned_.clear();
+  suppressed_cells_ = 0;
+  unsupported_cells_ = 0;
   if (count_ < options_.min_scans) {
     reason_ = "too few stored scans (" + std::to_string(count_) + ")";
     return Status::ok();
