@@ -364,6 +364,9 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "changes_mapped_within_60s" << YAML::Value << rr.changes_mapped;
     y << YAML::Key << "map_cells_changed" << YAML::Value << rr.cells_changed;
     y << YAML::Key << "false_changes" << YAML::Value << rr.false_changes;
+    y << YAML::Key << "false_change_ratio" << YAML::Value
+      << (rr.cells_changed > 0 ? double(rr.false_changes) / double(rr.cells_changed) : 0.0);
+    y << YAML::Key << "stale_cells" << YAML::Value << rr.stale_cells;
     y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
     y << YAML::EndMap;
   }
@@ -715,9 +718,11 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     x.changes_mapped = r->scorer->mappedCount();
     if (const core::OccupancyGrid* map = r->brain->map();
         map != nullptr && map->geometry().sameAs(world.geometry())) {
-      const FalseChangeCount f = countFalseChanges(*map, initial_truth, world.truth());
+      const FalseChangeCount f =
+          countFalseChanges(*map, initial_truth, world.truth(), forklift.log());
       x.cells_changed = f.changed;
       x.false_changes = f.false_changes;
+      x.stale_cells = f.stale;
     }
     x.final_acceptance = r->last_acceptance;
     rr.robots.push_back(x);

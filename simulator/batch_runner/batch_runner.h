@@ -24,7 +24,8 @@ struct RobotRunResult {
   int changes_scored = 0;          // seen changes whose 60 s deadline passed within the run
   int changes_mapped = 0;          // ... that were in the map, correctly, by then
   std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
-  std::int64_t false_changes = 0;  // ... where the world did not change
+  std::int64_t false_changes = 0;  // ... where the world never changed (see FalseChangeCount)
+  std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end
   double final_acceptance = -1.0;  // -1: the brain keeps no map
 };
 

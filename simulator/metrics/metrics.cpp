@@ -156,21 +156,40 @@ int ChangeMapScorer::mappedCount() const {
 }
 
 FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::TriStateGrid& m0,
-                                   const core::TriStateGrid& truth_now) {
+                                   const core::TriStateGrid& truth_now,
+                                   const std::vector<MapChange>& changes) {
   FalseChangeCount out;
-  const std::int64_t n = map.geometry().cellCount();
+  const core::GridGeometry& g = map.geometry();
+  const std::int64_t n = g.cellCount();
   if (static_cast<std::int64_t>(m0.cells.size()) != n ||
       static_cast<std::int64_t>(truth_now.cells.size()) != n) {
     return out;
   }
-  for (std::int64_t i = 0; i < n; ++i) {
-    const auto s = static_cast<std::uint8_t>(map.state(i));
-    if (s == static_cast<std::uint8_t>(core::CellState::kUnknown)) continue;
-    if (s == m0.cells[static_cast<std::size_t>(i)]) continue;
-    ++out.changed;
-    if (truth_now.cells[static_cast<std::size_t>(i)] == m0.cells[static_cast<std::size_t>(i)]) {
-      ++out.false_changes;
+  // Cells whose centre some change covered.
+  std::vector<std::uint8_t> dynamic(static_cast<std::size_t>(n), 0);
+  for (const MapChange& c : changes) {
+    const core::CellIndex lo = g.worldToCell(c.area.x_m, c.area.y_m);
+    const core::CellIndex hi = g.worldToCell(c.area.x_m + c.area.w_m, c.area.y_m + c.area.h_m);
+    for (int cy = std::max(0, lo.cy); cy <= std::min(g.height() - 1, hi.cy); ++cy) {
+      for (int cx = std::max(0, lo.cx); cx <= std::min(g.width() - 1, hi.cx); ++cx) {
+        double x, y;
+        g.cellCenter({cx, cy}, &x, &y);
+        if (x >= c.area.x_m && x <= c.area.x_m + c.area.w_m && y >= c.area.y_m &&
+            y <= c.area.y_m + c.area.h_m) {
+          dynamic[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
+        }
+      }
     }
+  }
+  const auto kUnknown = static_cast<std::uint8_t>(core::CellState::kUnknown);
+  for (std::int64_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const auto s = static_cast<std::uint8_t>(map.state(i));
+    if (s == kUnknown) continue;
+    if (dynamic[k] && s != truth_now.cells[k]) ++out.stale;
+    if (s == m0.cells[k]) continue;
+    ++out.changed;
+    if (!dynamic[k]) ++out.false_changes;
   }
   return out;
 }

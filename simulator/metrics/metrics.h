@@ -117,14 +117,21 @@ class ChangeMapScorer {
   std::vector<std::uint8_t> done_;   // per change index
 };
 
-// Cells a robot's map changed relative to M0, and how many of those did not change in the
-// world (false changes): the paper's "degradation" by Δ-mapping.
+// Cells a robot's map changed relative to M0, and how many of those are false: the paper's
+// "degradation" by Δ-mapping. A false change is a map cell that differs from M0 where the world
+// never changed during the run (no fork-lift change covered the cell's centre). A cell the world
+// changed and changed back (a container removed, then another put in the slot) is not a false
+// change when the map still shows it empty: that is a stale cell, counted apart, as the interior
+// of a re-filled slot is invisible to a laser.
 struct FalseChangeCount {
   std::int64_t changed = 0;        // map cells whose tri-state differs from M0
-  std::int64_t false_changes = 0;  // ... where the ground truth is the same as at t = 0
+  std::int64_t false_changes = 0;  // ... where the world never changed
+  std::int64_t stale = 0;          // cells the world changed whose map state differs from truth
   double ratio() const { return changed == 0 ? 0.0 : double(false_changes) / double(changed); }
 };
+// changes: the fork-lift's log (the areas the world changed); may be empty.
 FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::TriStateGrid& m0,
-                                   const core::TriStateGrid& truth_now);
+                                   const core::TriStateGrid& truth_now,
+                                   const std::vector<MapChange>& changes);
 
 }  // namespace deltamap::sim

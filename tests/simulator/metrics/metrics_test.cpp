@@ -196,10 +196,29 @@ TEST(FalseChangeTest, CountsMapChangesWhereTheWorldStayedTheSame) {
   const core::TriStateGrid m0 = w.truth;
   w.paint(&w.truth, &w.map, true, false);  // a real change, mapped: 400 cells
   w.map.setLogOdds(w.g.linear({10, 10}), w.map.options().clamp_max);  // a false one
-  const FalseChangeCount f = countFalseChanges(w.map, m0, w.truth);
+  const FalseChangeCount f = countFalseChanges(w.map, m0, w.truth, {w.change});
   EXPECT_EQ(f.changed, 401);
   EXPECT_EQ(f.false_changes, 1);
+  EXPECT_EQ(f.stale, 0);
   EXPECT_NEAR(f.ratio(), 1.0 / 401, 1e-12);
+  // Without the change in the log every changed cell is false.
+  EXPECT_EQ(countFalseChanges(w.map, m0, w.truth, {}).false_changes, 401);
+}
+
+TEST(FalseChangeTest, ASlotChangedAndChangedBackIsStaleNotFalse) {
+  ScorerWorld w;
+  const core::TriStateGrid m0 = w.truth;
+  w.paint(&w.truth, &w.map, true, false);  // the world changed and the map followed
+  const core::TriStateGrid changed_truth = w.truth;
+  w.truth = m0;  // ... then the world changed back; the map did not see it
+  const FalseChangeCount f = countFalseChanges(w.map, m0, w.truth, {w.change, w.change});
+  EXPECT_EQ(f.changed, 400);
+  EXPECT_EQ(f.false_changes, 0);
+  EXPECT_EQ(f.stale, 400);
+  // Mapped both ways: nothing stale.
+  const FalseChangeCount g = countFalseChanges(w.map, m0, changed_truth, {w.change});
+  EXPECT_EQ(g.stale, 0);
+  EXPECT_EQ(g.false_changes, 0);
 }
 
 }  // namespace
