@@ -24,6 +24,7 @@
 #include "simulator/sim_hal/sim_network.h"
 #include "simulator/world/forklift.h"
 #include "simulator/world/world.h"
+#include "simulator/world_server/team_world.h"
 
 namespace deltamap::sim {
 namespace {
@@ -58,11 +59,7 @@ class RobotPeerLink final : public PeerLink {
 // Everything simulated about one robot, plus its brain and its records.
 struct SimRobot {
   RobotSpec spec;
-  std::unique_ptr<DiffDrive> drive;
-  std::unique_ptr<WheelEncoders> encoders;
-  std::unique_ptr<FirmwareOdometry> firmware;
-  std::unique_ptr<LaserModel> laser;
-  SimClock clock;
+  TeamRobot* hw = nullptr;  // dynamics, encoders, firmware, laser, clock (TeamWorld's)
   SimLaserScanner laser_device;
   SimMobileBase base;
   std::unique_ptr<RobotPeerLink> link;
@@ -70,7 +67,6 @@ struct SimRobot {
   ChangeObserver observer;
   std::unique_ptr<ChangeMapScorer> scorer;  // seen changes in the map within the deadline
   core::Odometry last_odometry;
-  std::int64_t laser_phase_steps = 0;
   std::FILE* csv = nullptr;
   std::vector<cv::Point2d> gt_trace;  // bounded: decimated when full (memory stays flat)
   std::vector<cv::Point2d> est_trace;
@@ -88,29 +84,6 @@ struct SimRobot {
   // (t_s, value) every acceptance period, for plots.png (bounded by duration / period).
   std::vector<cv::Point2d> error_series;
   std::vector<cv::Point2d> acceptance_series;
-};
-
-// Collision test for one robot: the world's occupied cells and the other robots' disks.
-class RobotCollisions final : public CollisionChecker {
- public:
-  RobotCollisions(const World* world, const std::vector<std::unique_ptr<SimRobot>>* robots,
-                  int self, double radius_m)
-      : world_(world), robots_(robots), self_(self), radius_m_(radius_m) {}
-  bool collides(double x_m, double y_m) const override {
-    if (world_->diskCollides(x_m, y_m, radius_m_)) return true;
-    for (int i = 0; i < static_cast<int>(robots_->size()); ++i) {
-      if (i == self_) continue;
-      const core::Pose2& p = (*robots_)[i]->drive->state().pose;
-      if (std::hypot(p.x_m - x_m, p.y_m - y_m) < 2.0 * radius_m_) return true;
-    }
-    return false;
-  }
-
- private:
-  const World* world_;
-  const std::vector<std::unique_ptr<SimRobot>>* robots_;
-  int self_;
-  double radius_m_;
 };
 
 // Progress bar with speed-up and ETA on stderr, redrawn at most 4 times per wall second.
@@ -163,21 +136,6 @@ class ProgressBar {
   double total_s_;
   TimestampUs start_us_ = 0, last_us_ = 0;
 };
-
-std::int64_t stepsOf(double period_s, double dt_s) {
-  return std::max<std::int64_t>(1, std::llround(period_s / dt_s));
-}
-
-core::ProbabilityGrid truthToProbability(const core::TriStateGrid& truth) {
-  core::ProbabilityGrid p;
-  p.geometry = truth.geometry;
-  p.cells.resize(truth.cells.size());
-  for (std::size_t i = 0; i < truth.cells.size(); ++i) {
-    const auto s = static_cast<core::CellState>(truth.cells[i]);
-    p.cells[i] = s == core::CellState::kOccupied ? 100 : s == core::CellState::kFree ? 0 : -1;
-  }
-  return p;
-}
 
 core::ProbabilityGrid timeMapToProbability(const core::TimeMap& tm) {
   // Reliability 1 → 100 (black, like the paper's Fig. 3), 0 → 0 (white).
@@ -383,69 +341,52 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   std::filesystem::create_directories(run_dir, ec);
   if (ec) return ioError("cannot create " + run_dir + ": " + ec.message());
 
-  // World (optionally over a ROS map).
-  core::Result<World> world_or = core::invalidArgument("unset");
-  if (!scenario.layout.static_map_yaml.empty()) {
-    auto map = hal::loadRosMap(scenario.layout.static_map_yaml);
-    if (!map) return map.status();
-    world_or = World::create(scenario.layout, seed, &*map);
-  } else {
-    world_or = World::create(scenario.layout, seed);
-  }
-  if (!world_or) return world_or.status();
-  World world = std::move(*world_or);
-  const core::TriStateGrid initial_truth = world.truth();
-  Forklift forklift(scenario.forklift, seed);
+  // World (optionally over a ROS map), forklift and the robots' simulated hardware.
+  auto team_or = TeamWorld::create(scenario, seed);
+  if (!team_or) return team_or.status();
+  TeamWorld& team = **team_or;
+  const World& world = team.world();
+  const core::TriStateGrid& initial_truth = team.initialTruth();
+  const Forklift& forklift = team.forklift();
   const int n = static_cast<int>(scenario.robots.size());
   SimNetwork network(scenario.network, n, seed);
   TimestampUs now_us = 0;
 
   const double dt = scenario.physics_dt_s;
-  const std::int64_t odo_every = stepsOf(scenario.odometry_period_s, dt);
-  const std::int64_t laser_every = stepsOf(1.0 / scenario.laser.rate_hz, dt);
   const std::int64_t record_every = stepsOf(scenario.record_period_s, dt);
   const std::int64_t accept_every = stepsOf(scenario.acceptance_period_s, dt);
   const std::int64_t snapshot_every =
       scenario.snapshot_period_s > 0.0 ? stepsOf(scenario.snapshot_period_s, dt) : 0;
   const std::int64_t total_steps = std::llround(scenario.duration_s / dt);
-  const TimestampUs dt_us = core::secondsToUs(dt);
 
   std::vector<std::unique_ptr<SimRobot>> robots;
   for (int i = 0; i < n; ++i) {
     const RobotSpec& spec = scenario.robots[i];
-    if (world.diskCollides(spec.start.x_m, spec.start.y_m, scenario.dynamics.robot_radius_m)) {
-      return core::invalidArgument("robot " + spec.name + " starts inside an obstacle");
-    }
     auto r = std::make_unique<SimRobot>();
     r->spec = spec;
+    r->hw = &team.robot(i);
     const std::uint64_t rs = seed * 1000003ULL + static_cast<std::uint64_t>(i) * 7919ULL;
-    r->drive = std::make_unique<DiffDrive>(scenario.dynamics, spec.start);
-    r->encoders = std::make_unique<WheelEncoders>(scenario.encoders, rs + 1);
-    r->firmware = std::make_unique<FirmwareOdometry>(scenario.odometry);
-    r->laser = std::make_unique<LaserModel>(scenario.laser, rs + 2);
-    r->clock = SimClock(core::secondsToUs(spec.clock_offset_s));
     r->link = std::make_unique<RobotPeerLink>(&network, i, &now_us);
-    r->laser_phase_steps = (laser_every * i) / n;
     r->scorer =
         std::make_unique<ChangeMapScorer>(kChangeDeadlineS, scenario.time_map.forgetting_time_s);
     r->gt_trace.reserve(kMaxTracePoints + 1);
     r->est_trace.reserve(kMaxTracePoints + 1);
     r->last_pose = spec.start;
-    r->last_odometry = r->firmware->sample(r->clock.now());
+    r->last_odometry = team.odometrySample(i);
     BrainContext ctx;
     ctx.robot_index = i;
     ctx.robot_count = n;
     ctx.robot_name = spec.name;
     ctx.role = spec.role;
     ctx.T_world_odom = spec.start;
-    ctx.T_robot_laser = r->laser->mount();
+    ctx.T_robot_laser = r->hw->laser->mount();
     ctx.initial_map = &initial_truth;
     ctx.truth = &world.truth();
-    ctx.truth_pose = &r->drive->state().pose;
+    ctx.truth_pose = &r->hw->drive->state().pose;
     ctx.time_map = scenario.time_map;
     ctx.seed = rs + 3;
     ctx.peers = r->link.get();
-    ctx.clock = &r->clock;
+    ctx.clock = &r->hw->clock;
     ctx.options = spec.brain_options;
     auto brain = BrainFactory::instance().create(spec.brain, ctx);
     if (!brain)
@@ -469,18 +410,11 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     }
   } closer{&robots};
 
-  std::vector<RobotCollisions> collisions;
-  for (int i = 0; i < n; ++i) {
-    collisions.emplace_back(&world, &robots, i, scenario.dynamics.robot_radius_m);
-  }
-  std::vector<DiskObstacle> disks;
-  disks.reserve(n);
-  std::vector<RobotDisk> robot_disks(n);
   std::vector<NetworkMessage> inbox;
   core::Scan scan;
   core::TriStateGrid scratch;
 
-  std::string changes_csv = "index,t_s,slot,action,x_m,y_m,w_m,h_m,filled_after\n";
+  std::string changes_csv = kChangesCsvHeader;
   std::string acceptance_csv = "t_s,robot,agree,disagree,acceptance_index\n";
   char line[512];
   ProgressBar progress(options.progress, options.run_index, options.run_count, scenario.duration_s);
@@ -490,7 +424,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     const int k = static_cast<int>(step / record_every);
     for (auto& rp : robots) {
       SimRobot& r = *rp;
-      const core::Pose2 gt = r.drive->state().pose;
+      const core::Pose2 gt = r.hw->drive->state().pose;
       const core::Pose2 est = r.brain->estimatedPose();
       const double e = localizationError(gt, est);
       r.error_sum += e;
@@ -501,7 +435,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       std::fprintf(r.csv, "%.2f,%.4f,%.4f,%.5f,%.4f,%.4f,%.5f,%.4f,%.4f,%.4f,%.5f,%d\n", t_s,
                    gt.x_m, gt.y_m, gt.theta_rad, est.x_m, est.y_m, est.theta_rad, e,
                    r.last_odometry.pose.x_m, r.last_odometry.pose.y_m,
-                   r.last_odometry.pose.theta_rad, r.drive->stalled() ? 1 : 0);
+                   r.last_odometry.pose.theta_rad, r.hw->drive->stalled() ? 1 : 0);
       if (r.trace_counter++ % r.trace_stride == 0) {
         if (r.gt_trace.size() >= kMaxTracePoints) {
           // Keep every other point and sample half as often from now on.
@@ -529,7 +463,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       rp->last_acceptance = acc->index();
       rp->acceptance_series.emplace_back(t_s, acc->index());
       rp->error_series.emplace_back(
-          t_s, localizationError(rp->drive->state().pose, rp->brain->estimatedPose()));
+          t_s, localizationError(rp->hw->drive->state().pose, rp->brain->estimatedPose()));
       if (series != nullptr) series->acceptance.add(k, t_s, acc->index());
       std::snprintf(line, sizeof(line), "%.2f,%s,%lld,%lld,%.6f\n", t_s, rp->spec.name.c_str(),
                     static_cast<long long>(acc->agree), static_cast<long long>(acc->disagree),
@@ -541,55 +475,39 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   record(0);
   scoreMaps(0);
   for (std::int64_t step = 1; step <= total_steps; ++step) {
-    now_us = step * dt_us;
-    // 1. Physics, encoders and firmware odometry of every robot.
+    // 1. Physics, encoders and firmware odometry of every robot, then the forklift.
+    MapChange change;
+    const bool changed = team.step(&change);
+    now_us = team.nowUs();
     for (int i = 0; i < n; ++i) {
       SimRobot& r = *robots[i];
-      r.drive->advance(dt, &collisions[i]);
-      const DiffDriveState& st = r.drive->state();
-      r.encoders->update(st.s_left_m, st.s_right_m);
-      r.firmware->update(r.encoders->leftTicks(), r.encoders->rightTicks(), dt);
-      r.clock.advanceTo(now_us);
+      const DiffDriveState& st = r.hw->drive->state();
       r.distance_m += std::hypot(st.pose.x_m - r.last_pose.x_m, st.pose.y_m - r.last_pose.y_m);
       r.last_pose = st.pose;
-      if (r.drive->stalled() && !r.was_stalled) ++r.stall_events;
-      r.was_stalled = r.drive->stalled();
+      if (r.hw->drive->stalled() && !r.was_stalled) ++r.stall_events;
+      r.was_stalled = r.hw->drive->stalled();
     }
-    for (int i = 0; i < n; ++i) {
-      robot_disks[i] = {robots[i]->drive->state().pose.x_m, robots[i]->drive->state().pose.y_m};
-    }
-    // 2. The forklift.
-    MapChange change;
-    if (forklift.step(now_us, robot_disks, &world, &change)) {
+    // 2. The forklift's change, if any, in the records.
+    if (changed) {
       const int idx = static_cast<int>(forklift.log().size()) - 1;
       for (auto& r : robots) r->observer.addChange(idx, change);
-      std::snprintf(line, sizeof(line), "%d,%.2f,%d,%s,%.3f,%.3f,%.3f,%.3f,%d\n", idx,
-                    core::usToSeconds(change.stamp_us), change.slot,
-                    change.added ? "add" : "remove", change.area.x_m, change.area.y_m,
-                    change.area.w_m, change.area.h_m, change.filled_after);
+      formatChangeRow(idx, change, line, sizeof(line));
       changes_csv += line;
     }
     // 3. Sensors through the simulated HAL.
     for (int i = 0; i < n; ++i) {
       SimRobot& r = *robots[i];
-      const bool odo_due = step % odo_every == 0;
-      const bool laser_due = (step + r.laser_phase_steps) % laser_every == 0;
+      const bool odo_due = team.odometryDue();
+      const bool laser_due = team.laserDue(i);
       if (odo_due) {
-        r.base.deliver(r.firmware->sample(r.clock.now()));
+        r.base.deliver(team.odometrySample(i));
         hal::BaseStatus status = r.base.status();
-        status.left_stall = status.right_stall = r.drive->stalled();
+        status.left_stall = status.right_stall = r.hw->drive->stalled();
         r.base.setStatus(status);
       }
       if (laser_due) {
-        disks.clear();
-        for (int j = 0; j < n; ++j) {
-          if (j == i) continue;
-          disks.push_back(
-              {robot_disks[j].x_m, robot_disks[j].y_m, scenario.dynamics.robot_radius_m});
-        }
-        r.laser->simulate(world.truth(), r.drive->state().pose, disks.data(),
-                          static_cast<int>(disks.size()), r.clock.now(), &scan);
-        r.observer.onScan(r.drive->state().pose.compose(r.laser->mount()), scan, now_us);
+        team.simulateScan(i, &scan);
+        r.observer.onScan(r.hw->drive->state().pose.compose(r.hw->laser->mount()), scan, now_us);
         r.laser_device.deliver(scan);
       }
       // 4. The robot's software: drain the HAL, run the brain, send its command back.
@@ -608,7 +526,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       double v = 0.0, w = 0.0;
       r.brain->velocityCommand(&v, &w);
       if (!r.base.command(v, w).isOk()) r.base.stop();
-      r.drive->command(r.base.commandedV(), r.base.commandedW());
+      team.command(i, r.base.commandedV(), r.base.commandedW());
     }
     // 5. Records, scores, snapshots, progress.
     if (step % record_every == 0) {
