@@ -43,11 +43,11 @@ struct PoseTrackerOptions {
   // the best one seeds a match, which is taken when its quality reaches recover_quality and no
   // distinct pose (≥ 4 steps away) scores within relocalize_max_ambiguity of it. The
   // recovery hysteresis then runs as usual. 0 scans disables.
-  int relocalize_every_scans = 10;
+  int relocalize_every_scans = 20;
   double relocalize_window_m = 2.0;
   double relocalize_window_rad = 0.5;
-  double relocalize_step_m = 0.10;
-  double relocalize_step_rad = 0.025;
+  double relocalize_step_m = 0.20;
+  double relocalize_step_rad = 0.05;
   double relocalize_max_ambiguity = 0.9;
   // Beyond the paper: odometry watchdog. Over the last odometry_window_scans scans, the
   // estimate's motion may differ from the odometry's by at most odometry_window_abs_m +
