@@ -162,6 +162,8 @@ void CeresScanMatcher::finish(const Eigen::Vector3d& x, ScanMatchResult* result)
   result->near_fraction = static_cast<double>(near) / std::max(1, n);
   // Gauss–Newton covariance: σ² (JᵀJ)⁻¹ with σ² the residual variance per degree of freedom.
   const Eigen::Matrix3d jtj = jacobian_.transpose() * jacobian_;
+  result->point_information =
+      jtj - jacobian_.bottomRows<3>().transpose() * jacobian_.bottomRows<3>();
   const double sigma2 = residuals_.squaredNorm() / std::max(1, n - 3);
   const Eigen::Matrix3d information = jtj / std::max(sigma2, 1e-12);
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(information);

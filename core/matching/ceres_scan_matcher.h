@@ -127,6 +127,9 @@ struct CeresScanMatcherOptions {
 struct ScanMatchResult {
   Pose2 T_map_robot;                                         // corrected pose
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // of (x, y, θ), m² / rad²
+  // JᵀJ of the endpoint residuals alone at the solution (no prior): what the scan itself
+  // says about each direction of (x, y, θ).
+  Eigen::Matrix3d point_information = Eigen::Matrix3d::Zero();
   double mean_likelihood = 0.0;  // mean exp(-d²/2σ²) of the endpoints, in [0, 1]
   double near_fraction = 0.0;    // fraction within near_distance_m of an occupied cell
   int point_count = 0;

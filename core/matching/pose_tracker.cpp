@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 #include "core/common/check.h"
 #include "core/grid/ray_tracer.h"
 
@@ -42,6 +44,9 @@ Status PoseTrackerOptions::validate() const {
   if (relocalize_every_scans > 0 && (relocalize_window_m / relocalize_step_m > 100.0 ||
                                      relocalize_window_rad / relocalize_step_rad > 100.0)) {
     return invalidArgument("pose_tracker relocalisation: more than 100 steps each side");
+  }
+  if (!(degeneracy_ratio >= 0.0 && degeneracy_ratio < 1.0)) {
+    return invalidArgument("pose_tracker.degeneracy_ratio must be in [0, 1)");
   }
   if (odometry_window_scans < 0 || odometry_window_scans > 64 || !(odometry_window_abs_m > 0.0) ||
       !(odometry_window_rel >= 0.0) || !(odometry_window_rad > 0.0) ||
@@ -220,6 +225,21 @@ const TrackingEstimate& PoseTracker::onScan(const LikelihoodField* field, const 
   bool good = false;
   if (points_.count >= options_.min_points && matcher_.match(*field, predicted, points_, &match_)) {
     const bool acceptable = match_.near_fraction >= options_.bad_quality;
+    if (acceptable && options_.degeneracy_ratio > 0.0) {
+      // Weakest translational direction of the scan's own information.
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(
+          match_.point_information.topLeftCorner<2, 2>());
+      if (eig.info() == Eigen::Success && eig.eigenvalues()(1) > 0.0 &&
+          eig.eigenvalues()(0) < options_.degeneracy_ratio * eig.eigenvalues()(1)) {
+        const Eigen::Vector2d v = eig.eigenvectors().col(0);
+        const Eigen::Vector2d d(match_.T_map_robot.x_m - predicted.x_m,
+                                match_.T_map_robot.y_m - predicted.y_m);
+        const double along = v.dot(d);
+        match_.T_map_robot.x_m -= along * v.x();
+        match_.T_map_robot.y_m -= along * v.y();
+        ++degenerate_scans_;
+      }
+    }
     if (acceptable) {
       estimate_.T_map_robot = match_.T_map_robot;
       estimate_.covariance = match_.covariance;

@@ -56,6 +56,12 @@ struct PoseTrackerOptions {
   // the estimate still while the robot drives on, with a good match quality). The corrections
   // of the window are then dropped (the estimate continues from the window's start by
   // odometry) and the tracker reports itself lost. 0 scans disables.
+  // Beyond the paper: degeneracy-aware correction (after Zhang et al., ICRA 2016). When the
+  // scan's translational information in its weakest direction is below degeneracy_ratio of the
+  // strongest (a corridor: walls fix the cross-track position, nothing fixes the along-track
+  // one but a few stray endpoints), the correction along that direction is dropped and
+  // odometry, good to 0.1 % over a corridor, carries it. 0 disables.
+  double degeneracy_ratio = 0.1;
   int odometry_window_scans = 20;
   double odometry_window_abs_m = 0.15;
   double odometry_window_rel = 0.05;
@@ -101,6 +107,8 @@ class PoseTracker {
   // Relocalisation searches run and taken (see PoseTrackerOptions::relocalize_every_scans).
   int relocalizationSearches() const { return relocalize_searches_; }
   int relocalizations() const { return relocalizations_; }
+  // Scans whose along-track correction was dropped as degenerate.
+  int degenerateScans() const { return degenerate_scans_; }
   // Times the odometry watchdog dropped a window of corrections.
   int watchdogTrips() const { return watchdog_trips_; }
   int inconsistentBeams() const { return inconsistent_; }
@@ -125,6 +133,7 @@ class PoseTracker {
   int relocalize_searches_ = 0;
   int relocalizations_ = 0;
   int watchdog_trips_ = 0;
+  int degenerate_scans_ = 0;
   // Ring of (estimate, odometry) after each scan, for the odometry watchdog.
   static constexpr int kMaxWindow = 64;
   std::array<Pose2, kMaxWindow> window_est_{};
