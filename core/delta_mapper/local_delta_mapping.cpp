@@ -102,6 +102,9 @@ Status LocalDeltaMappingOptions::validate() const {
     return invalidArgument(
         "local_delta_mapping.change_support_radius_m and removal_support_radius_m must be >= 0");
   }
+  if (!(max_changed_structure_fraction >= 0.0 && max_changed_structure_fraction <= 1.0)) {
+    return invalidArgument("local_delta_mapping.max_changed_structure_fraction must be in [0, 1]");
+  }
   if (surface_tolerance_cells < 0 || surface_tolerance_cells > 5) {
     return invalidArgument("local_delta_mapping.surface_tolerance_cells must be in [0, 5]");
   }
@@ -131,7 +134,6 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
   delta_full_.geometry = geometry;
   delta_full_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
   delta_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  delta_static_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
 }
 
 Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& map) {
@@ -167,6 +169,7 @@ Status LocalDeltaMappingJob::run() {
   aligned_.clear();
   suppressed_cells_ = 0;
   unsupported_cells_ = 0;
+  changed_structure_fraction_ = -1.0;
   if (count_ < options_.min_scans) {
     reason_ = "too few stored scans (" + std::to_string(count_) + ")";
     return Status::ok();
@@ -222,23 +225,31 @@ Status LocalDeltaMappingJob::run() {
   // Map Merge, alignment part: the rigid transform that overlays the Δ-map on the map,
   // searched around the graph's estimate (identity: the Δ-map is already in the map frame).
   snapshot_.toTriState(&snapshot_tri_);
-  // Beyond the paper: align on the static part only. The cells where the detector saw a change
-  // disagree with the old map by definition; left in, they pull the overlay and sink the
-  // acceptance index of a good Δ-map, so the gate could not tell a wrong pose from a change.
+  // The change support (where the detector's disagreeing beams went) is computed first: an
+  // episode whose Δ-map disagrees with the map nearly everywhere is a pose error, not a change.
   computeChangeSupport();
-  delta_static_.geometry = delta_.geometry;
-  delta_static_.cells = delta_.cells;
   if (options_.change_support_radius_m > 0.0) {
-    const auto kUnknown = static_cast<std::uint8_t>(CellState::kUnknown);
-    for (std::size_t k = 0; k < delta_static_.cells.size(); ++k) {
-      if (support_[k]) delta_static_.cells[k] = kUnknown;
+    std::int64_t occupied = 0, changed = 0;
+    const auto kOccupied = static_cast<std::uint8_t>(CellState::kOccupied);
+    for (std::size_t k = 0; k < delta_.cells.size(); ++k) {
+      if (delta_.cells[k] != kOccupied) continue;
+      ++occupied;
+      if (support_[k]) ++changed;
+    }
+    changed_structure_fraction_ = occupied > 0 ? double(changed) / double(occupied) : 0.0;
+    if (changed_structure_fraction_ > options_.max_changed_structure_fraction) {
+      std::ostringstream m;
+      m << "refused: " << changed << " of " << occupied
+        << " occupied Δ-map cells disagree with the map (a pose error, not a change)";
+      reason_ = m.str();
+      return Status::ok();
     }
   }
   AlignmentPrior prior;
   prior.search_radius_m = options_.search_radius_m;
   prior.search_angle_rad = options_.search_angle_rad;
   prior.prior_margin = options_.prior_margin;
-  auto result = aligner_.alignLocal(snapshot_tri_, delta_static_, prior);
+  auto result = aligner_.alignLocal(snapshot_tri_, delta_, prior);
   if (!result.isOk()) {
     reason_ = "map alignment refused: " + result.status().message();
     return Status::ok();

@@ -68,6 +68,10 @@ struct LocalDeltaMappingOptions {
   // container's volume is crossed by those beams; its static neighbours are only grazed, by
   // rays that a few cm of pose error push into their corners. 0 uses change_support_radius_m.
   double removal_support_radius_m = 0.10;
+  // Refuse the episode when more than this fraction of the Δ-map's occupied cells lie in
+  // supported change: a moved container changes a small part of what the laser sees, a pose
+  // error shifts all of it (and the static part left to align on would be too little to tell).
+  double max_changed_structure_fraction = 0.5;
   Status validate() const;
 };
 
@@ -107,6 +111,8 @@ class LocalDeltaMappingJob {
   std::int64_t suppressedCells() const { return suppressed_cells_; }
   // Known Δ-map cells left out because no disagreeing beam supported a change there.
   std::int64_t unsupportedCells() const { return unsupported_cells_; }
+  // Fraction of the Δ-map's occupied cells in supported change (-1 before a run got there).
+  double changedStructureFraction() const { return changed_structure_fraction_; }
   // Aligned poses (map frame) of the stored scans, oldest first.
   const std::vector<Pose2>& alignedPoses() const { return aligned_; }
   // Poses of the stored scans as the tracker had them.
@@ -128,11 +134,11 @@ class LocalDeltaMappingJob {
   MapAligner aligner_;
   TriStateGrid delta_full_;    // renderer output, map geometry
   TriStateGrid delta_;         // cropped to the observed window (+ margin)
-  TriStateGrid delta_static_;  // delta_ without the cells of a supported change: aligned
   AlignmentResult alignment_;
   int count_ = 0;
   std::int64_t suppressed_cells_ = 0;
   std::int64_t unsupported_cells_ = 0;
+  double changed_structure_fraction_ = -1.0;
   int crop_x0_ = 0, crop_y0_ = 0;
   std::vector<std::uint8_t> support_;   // per cell of delta_: 1 where a new surface is supported
   std::vector<std::uint8_t> removal_;   // per cell of delta_: 1 where a removal is supported

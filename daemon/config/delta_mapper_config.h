@@ -72,6 +72,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("surface_tolerance_cells", &o->local.surface_tolerance_cells, 0, 5);
     s.value("change_support_radius_m", &o->local.change_support_radius_m, 0.0, 10.0);
     s.value("removal_support_radius_m", &o->local.removal_support_radius_m, 0.0, 10.0);
+    s.value("max_changed_structure_fraction", &o->local.max_changed_structure_fraction, 0.0, 1.0);
     s.value("min_acceptance", &o->local.aligner.min_acceptance, 0.0, 1.0);
     s.value("min_overlap_cells", &o->local.aligner.min_overlap_cells, 0, 1e12);
     s.value("graph_anchor_sigma_m", &o->local.graph.anchor_sigma_m, 1e-6, 100.0);
