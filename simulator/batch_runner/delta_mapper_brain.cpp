@@ -166,7 +166,8 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
     audit_ =
         "t_s,scans,accepted,dx_m,dy_m,dtheta_rad,acceptance,unsupported,suppressed,flipped,"
         "now_right,now_wrong,occ_to_free_wrong,free_to_occ_wrong,tracked_err_max_m,"
-        "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,reason\n";
+        "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,wrong_x0_m,wrong_y0_m,"
+        "wrong_x1_m,wrong_y1_m,changed_structure_fraction,reason\n";
   }
   // Worst ground-truth error of the tracked and of the aligned poses of the episode.
   double tracked_m = -1.0, aligned_m = -1.0, tracked_rad = -1.0, aligned_rad = -1.0;
@@ -183,6 +184,7 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
     }
   }
   std::int64_t flipped = 0, right = 0, wrong = 0, eroded = 0, phantom = 0;
+  double wx0 = 0.0, wy0 = 0.0, wx1 = 0.0, wy1 = 0.0;  // bounding box of the wrong cells
   const bool merged = mapper_->counters().merges_accepted > accepted_before;
   if (audit && merged) {
     const core::OccupancyGrid& map = mapper_->map();
@@ -197,6 +199,16 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
       if (now == truth) {
         ++right;
       } else {
+        double x, y;
+        map.geometry().cellCenter(map.geometry().fromLinear(i), &x, &y);
+        if (wrong == 0) {
+          wx0 = wx1 = x;
+          wy0 = wy1 = y;
+        }
+        wx0 = std::min(wx0, x);
+        wy0 = std::min(wy0, y);
+        wx1 = std::max(wx1, x);
+        wy1 = std::max(wy1, y);
         ++wrong;
         if (was == kOcc && now == kFree) ++eroded;
         if (was == kFree && now == kOcc) ++phantom;
@@ -217,8 +229,9 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
                 static_cast<long long>(right), static_cast<long long>(wrong),
                 static_cast<long long>(eroded), static_cast<long long>(phantom));
   audit_ += line;
-  std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f,%.5f,", tracked_m, aligned_m, tracked_rad,
-                aligned_rad);
+  std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f,%.5f,%.2f,%.2f,%.2f,%.2f,%.3f,", tracked_m,
+                aligned_m, tracked_rad, aligned_rad, wx0, wy0, wx1, wy1,
+                job_->changedStructureFraction());
   audit_ += line;
   audit_ += reason;
   audit_ += '\n';

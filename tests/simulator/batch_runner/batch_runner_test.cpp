@@ -399,7 +399,8 @@ TEST(BatchRunnerTest, DeltaMapperRobotWritesOneAuditRowPerJob) {
   const std::string header =
       "t_s,scans,accepted,dx_m,dy_m,dtheta_rad,acceptance,unsupported,suppressed,flipped,"
       "now_right,now_wrong,occ_to_free_wrong,free_to_occ_wrong,tracked_err_max_m,"
-      "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,reason\n";
+      "aligned_err_max_m,tracked_err_max_rad,aligned_err_max_rad,wrong_x0_m,wrong_y0_m,"
+      "wrong_x1_m,wrong_y1_m,changed_structure_fraction,reason\n";
   ASSERT_EQ(csv.substr(0, header.size()), header);
   const long columns = std::count(header.begin(), header.end(), ',') + 1;
   std::istringstream lines(csv.substr(header.size()));
@@ -425,7 +426,7 @@ TEST(BatchRunnerTest, DeltaMapperRobotWritesOneAuditRowPerJob) {
     if (f[2] == "1") {
       ++merged_rows;
       EXPECT_GT(flipped, 0) << line;
-      EXPECT_EQ(f[18].rfind("accepted", 0), 0u) << line;
+      EXPECT_EQ(f[23].rfind("accepted", 0), 0u) << line;
     } else {
       EXPECT_EQ(flipped, 0) << line;
     }
