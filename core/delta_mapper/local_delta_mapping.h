@@ -51,7 +51,7 @@ struct LocalDeltaMappingOptions {
   double max_pose_deviation_m = 0.30;
   double max_pose_deviation_rad = 0.10;
   // Fewer stored scans than this: the episode is dropped (not enough to map a change).
-  int min_scans = 3;
+  int min_scans = 1;
   // Beyond the paper: a Δ-map cell that disagrees with the map only by where a surface falls
   // within this many cells (discretisation, ±1 cell of pose error) is not a change and is left
   // out of the merge; 0 replaces every observed cell as the paper does. See
