@@ -3,9 +3,11 @@
 #include <limits>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include "core/grid/ray_tracer.h"
 #include "core/matching/ceres_scan_matcher.h"
@@ -647,24 +649,26 @@ const Corridor& corridor() {
   return *c;
 }
 
-// 361 beams over 180° cast in `grid` (core's castRay) from T_world_laser; no hit: overflow.
-Scan castScan(const OccupancyGrid& grid, const Pose2& T_world_laser) {
+// 361 beams over 180° cast in `grid` (core's castRay) from T_world_laser, out to range_max_m;
+// no hit: overflow.
+Scan castScan(const OccupancyGrid& grid, const Pose2& T_world_laser,
+              double range_max_m = testing::LaserModel().range_max_m) {
   const testing::LaserModel laser;
   Scan scan;
   scan.beam_count = laser.beam_count;
   scan.angle_min_rad = laser.angle_min_rad;
   scan.angle_increment_rad = laser.angle_increment_rad;
   scan.range_min_m = laser.range_min_m;
-  scan.range_max_m = laser.range_max_m;
+  scan.range_max_m = range_max_m;
   for (int i = 0; i < laser.beam_count; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const RayCastResult ray = castRay(grid, T_world_laser.x_m, T_world_laser.y_m,
-                                      T_world_laser.theta_rad + scan.angle(i), laser.range_max_m);
-    if (ray.hit && ray.range_m < laser.range_max_m && ray.range_m >= laser.range_min_m) {
+                                      T_world_laser.theta_rad + scan.angle(i), range_max_m);
+    if (ray.hit && ray.range_m < range_max_m && ray.range_m >= laser.range_min_m) {
       scan.ranges_m[k] = static_cast<float>(ray.range_m);
       scan.flags[k] = kBeamOk;
     } else {
-      scan.ranges_m[k] = static_cast<float>(laser.range_max_m);
+      scan.ranges_m[k] = static_cast<float>(range_max_m);
       scan.flags[k] = kBeamOverflow;
     }
   }
@@ -881,6 +885,170 @@ TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseAgainstOdom
   bad = o;
   bad.relocalize_step_m = 0.0;
   EXPECT_FALSE(bad.validate().isOk());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Degeneracy-aware correction: a 60 m corridor of two parallel walls and nothing else; with
+// the laser's range cut to 8 m, a robot at x = 30 sees no end, so its scans say nothing about x.
+
+struct LongCorridor {
+  LongCorridor()
+      : geometry(GridGeometry::create(Pose2{-0.525, -0.225}, 0.05, 1220, 100).value()),
+        map(testing::rasterize({{0.0, 0.0, 60.0, 0.2}, {0.0, 4.0, 60.0, 4.2}}, geometry)),
+        field(geometry, Corridor::fieldOptions()) {
+    EXPECT_TRUE(field.rebuild(map).isOk());
+  }
+  GridGeometry geometry;
+  OccupancyGrid map;
+  LikelihoodField field;
+};
+
+const LongCorridor& longCorridor() {
+  static const LongCorridor* c = new LongCorridor();
+  return *c;
+}
+
+constexpr double kShortRangeM = 8.0;  // the laser's reach in the long corridor
+
+// Eigen decomposition of the translational (x, y) block of a match's point information.
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> translationalInformation(
+    const LikelihoodField& field, const Scan& scan, const Pose2& prior) {
+  CeresScanMatcher matcher{CeresScanMatcherOptions()};
+  ScanPoints points;
+  points.fromScan(scan, Pose2{}, PoseTrackerOptions().beam_stride);
+  ScanMatchResult r;
+  EXPECT_TRUE(matcher.match(field, prior, points, &r));
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(r.point_information.topLeftCorner<2, 2>());
+}
+
+struct DegeneracyRun {
+  double max_step_m = 0.0;  // largest |estimate x - predicted x| of a scan
+  Pose2 final_error;        // truth⁻¹ · estimate after the last scan
+  int degenerate_scans = 0;
+  int corrected_scans = 0;
+  int lost_scans = 0;
+};
+
+// Drives `scans` scans along the centre line of the long corridor from x = 30 m, 5 cm per
+// scan, with exact odometry and scans cast at the truth; the tracker starts `offset` off.
+DegeneracyRun runLongCorridor(const PoseTrackerOptions& options, const Pose2& offset, int scans) {
+  const LongCorridor& c = longCorridor();
+  const Pose2 T_odom_map{-4.0, 7.0, -0.6};  // the odometry frame is arbitrary
+  Pose2 truth{30.0, 2.1, 0.0};
+  PoseTracker tracker(options);
+  tracker.initialize(truth.compose(offset), T_odom_map.compose(truth));
+  Pose2 last_odom = T_odom_map.compose(truth);
+  DegeneracyRun run;
+  for (int k = 1; k <= scans; ++k) {
+    truth = Pose2{30.0 + 0.05 * k, 2.1, 0.0};
+    const Pose2 odom = T_odom_map.compose(truth);
+    const Pose2 predicted = tracker.estimate().T_map_robot.compose(last_odom.between(odom));
+    last_odom = odom;
+    const TrackingEstimate& e =
+        tracker.onScan(&c.field, castScan(c.map, truth, kShortRangeM), odom, &c.map);
+    run.max_step_m = std::max(run.max_step_m, std::abs(e.T_map_robot.x_m - predicted.x_m));
+    if (e.corrected) ++run.corrected_scans;
+    if (e.state != TrackingState::kTracking) ++run.lost_scans;
+  }
+  run.final_error = truth.between(tracker.estimate().T_map_robot);
+  run.degenerate_scans = tracker.degenerateScans();
+  return run;
+}
+
+TEST(PoseTrackerTest, CorridorPointInformationIsWeakAlongTheCorridor) {
+  const LongCorridor& c = longCorridor();
+  const Pose2 truth{30.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth, kShortRangeM);
+  ASSERT_GT(beamsWithReturn(scan, PoseTrackerOptions().beam_stride), 60);
+  // From the truth and from a prediction 0.1 m off along and across the corridor alike.
+  for (const Pose2& prior : {truth, Pose2{30.1, 2.1, 0.0}, Pose2{30.0, 2.2, 0.0}}) {
+    const auto eig = translationalInformation(c.field, scan, prior);
+    ASSERT_EQ(eig.info(), Eigen::Success);
+    const double weak = eig.eigenvalues()(0), strong = eig.eigenvalues()(1);
+    std::printf("long corridor from (%.2f, %.2f): information %.4g along, %.4g across\n", prior.x_m,
+                prior.y_m, weak, strong);
+    EXPECT_GT(strong, 0.0);
+    EXPECT_LT(weak, 0.01 * strong);
+    EXPECT_GT(std::abs(eig.eigenvectors().col(0).x()), 0.99);  // the weak direction is x
+  }
+  // Near the stub of the short corridor both directions are observed.
+  const Corridor& s = corridor();
+  const Pose2 at_stub{19.0, 2.1, 0.0};
+  const auto eig =
+      translationalInformation(s.field, castScan(s.map, at_stub, kShortRangeM), at_stub);
+  ASSERT_EQ(eig.info(), Eigen::Success);
+  std::printf("at the stub: information %.4g weakest, %.4g strongest\n", eig.eigenvalues()(0),
+              eig.eigenvalues()(1));
+  EXPECT_GE(eig.eigenvalues()(0), PoseTrackerOptions().degeneracy_ratio * eig.eigenvalues()(1));
+}
+
+TEST(PoseTrackerTest, DegenerateCorridorKeepsTheAlongTrackPredictionAndCorrectsCrossTrack) {
+  const PoseTrackerOptions o;
+  ASSERT_EQ(o.degeneracy_ratio, 0.1);  // the documented default
+  constexpr int kScans = 20;
+  const DegeneracyRun along = runLongCorridor(o, Pose2{0.10, 0.0, 0.0}, kScans);
+  const DegeneracyRun across = runLongCorridor(o, Pose2{0.0, 0.10, 0.0}, kScans);
+  PoseTrackerOptions off = o;
+  off.degeneracy_ratio = 0.0;
+  const DegeneracyRun along_off = runLongCorridor(off, Pose2{0.10, 0.0, 0.0}, kScans);
+  std::printf(
+      "long corridor, %d scans: along-track offset kept at %.4f m (largest step %.5f m, %d "
+      "degenerate); cross-track offset left %.4f m; without the check along-track %.4f m\n",
+      kScans, along.final_error.x_m, along.max_step_m, along.degenerate_scans,
+      across.final_error.y_m, along_off.final_error.x_m);
+  // Along: every scan is matched and counted degenerate, and x follows the prediction.
+  EXPECT_EQ(along.corrected_scans, kScans);
+  EXPECT_EQ(along.degenerate_scans, kScans);
+  EXPECT_EQ(along.lost_scans, 0);
+  EXPECT_LT(along.max_step_m, 0.001);
+  EXPECT_NEAR(along.final_error.x_m, 0.10, 0.005);
+  EXPECT_LT(std::abs(along.final_error.y_m), 0.02);
+  // Across: the walls fix y, the correction is kept.
+  EXPECT_EQ(across.corrected_scans, kScans);
+  EXPECT_EQ(across.degenerate_scans, kScans);
+  EXPECT_EQ(across.lost_scans, 0);
+  EXPECT_LT(std::abs(across.final_error.y_m), 0.02);
+  EXPECT_LT(std::abs(across.final_error.x_m), 0.005);  // and no along-track drift appears
+  // Disabled: the check never fires.
+  EXPECT_EQ(along_off.degenerate_scans, 0);
+  EXPECT_EQ(along_off.corrected_scans, kScans);
+}
+
+TEST(PoseTrackerTest, ScanSeeingTheStubIsNotDegenerateAndCorrectsAlongTrack) {
+  const Corridor& c = corridor();
+  const Pose2 truth{19.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth, kShortRangeM);  // the stub at x = 20 ahead
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(Pose2{18.9, 2.1, 0.0}, Pose2{});  // 0.10 m short along the corridor
+  double first_error = 0.0;
+  for (int i = 0; i < 30; ++i) {
+    const TrackingEstimate& e = tracker.onScan(&c.field, scan, Pose2{}, &c.map);
+    EXPECT_TRUE(e.corrected) << "scan " << i;
+    if (i == 0) first_error = e.T_map_robot.x_m - truth.x_m;
+  }
+  const Pose2 error = truth.between(tracker.estimate().T_map_robot);
+  std::printf("at the stub: along-track error %.4f m after one scan, %.4f m after 30\n",
+              first_error, error.x_m);
+  EXPECT_EQ(tracker.degenerateScans(), 0);
+  EXPECT_EQ(tracker.state(), TrackingState::kTracking);
+  EXPECT_GT(first_error, -0.10 + 0.001);  // the first scan already moves x toward the truth
+  EXPECT_LT(std::abs(error.x_m), 0.03);
+  EXPECT_LT(std::abs(error.y_m), 0.02);
+}
+
+TEST(PoseTrackerTest, DegeneracyRatioOptionsValidate) {
+  for (const double v : {-0.01, 1.0, 1.5, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    PoseTrackerOptions o;
+    o.degeneracy_ratio = v;
+    const Status s = o.validate();
+    EXPECT_FALSE(s.isOk()) << "degeneracy_ratio " << v;
+    EXPECT_NE(s.message().find("degeneracy_ratio"), std::string::npos) << s.message();
+  }
+  for (const double v : {0.0, 0.1, 0.99}) {
+    PoseTrackerOptions o;
+    o.degeneracy_ratio = v;
+    EXPECT_TRUE(o.validate().isOk()) << "degeneracy_ratio " << v;
+  }
 }
 
 }  // namespace
