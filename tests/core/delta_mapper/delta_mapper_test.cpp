@@ -3,11 +3,17 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
+#include <memory>
 #include <new>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "core/delta_mapper/delta_mapper.h"
 #include "core/grid/ray_tracer.h"
+#include "core/scan/change_detector.h"
+#include "core/scan/scan_store.h"
 #include "tests/support/allocation_counter.h"
 
 namespace deltamap::core {
@@ -94,6 +100,7 @@ class DeltaMapperTest : public ::testing::Test {
         ASSERT_TRUE(mapper->takeJob(job.get()).isOk());
         ASSERT_TRUE(job->run().isOk());
         last_reason_ = job->reason();
+        if (job->accepted()) accepted_fractions_.push_back(job->changedStructureFraction());
         ASSERT_TRUE(mapper->applyJob(*job).isOk());
         if (job->accepted()) ++*jobs_applied;
       }
@@ -103,6 +110,7 @@ class DeltaMapperTest : public ::testing::Test {
   TimestampUs stamp_ = 1000000;
   std::vector<double> errors_;
   std::string last_reason_;
+  std::vector<double> accepted_fractions_;  // changedStructureFraction() of accepted jobs
   std::int64_t allocations_ = 0;
 };
 
@@ -157,6 +165,12 @@ TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
   EXPECT_LT(mean_error, 0.05);
   ASSERT_GE(mapper.counters().jobs_started, 1u);
   ASSERT_GE(jobs, 1) << "last job: " << last_reason_;
+  // A container beside the path changes a small part of what the laser saw.
+  ASSERT_EQ(accepted_fractions_.size(), static_cast<std::size_t>(jobs));
+  for (double f : accepted_fractions_) {
+    EXPECT_GE(f, 0.0);
+    EXPECT_LE(f, testOptions().local.max_changed_structure_fraction);
+  }
   // The container's faces seen from the path (its bottom side, y = 11.0) are occupied now.
   int occupied = 0, total = 0;
   for (int cx = int(9.5 / kRes); cx < int(10.5 / kRes); ++cx) {
@@ -258,6 +272,155 @@ TEST_F(DeltaMapperTest, PeerTilesMergeByTimeMap) {
   outside.window = {395, 395, 405, 405};
   EXPECT_FALSE(mapper.onPeerTile(outside).isOk());
   EXPECT_EQ(mapper.counters().peer_tiles_rejected, 1u);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Local Δ-mapping jobs on episodes built directly: scans cast in the world from the true poses,
+// stored at the poses the tracker had (the truth composed with `tracker_error`), with the
+// change detector's verdicts at those poses against the map.
+
+struct Episode {
+  ScanStore store{ScanStoreOptions()};
+  int scans_with_verdicts = 0;  // stored scans with at least one disagreeing beam
+  int disagreeing_beams = 0;
+  int compared_beams = 0;
+};
+
+void buildEpisode(const World& world, const OccupancyGrid& map, const Pose2& tracker_error,
+                  Episode* episode) {
+  std::mt19937 rng(5);
+  ChangeDetector detector{ChangeDetectorOptions()};
+  const Pose2 T_odom_map{2.0, -1.0, 0.2};  // the odometry frame is arbitrary
+  for (int k = 0; k <= 50; ++k) {
+    const Pose2 truth{7.0 + 0.12 * k, 10.0, 0.0};
+    const Pose2 recorded = truth.compose(tracker_error);
+    const Scan scan = world.scan(truth, 1000000 + 100000 * k, &rng);
+    detector.update(map, recorded, scan);  // the laser sits at the robot's origin
+    const auto& verdicts = detector.beamVerdicts();
+    ASSERT_TRUE(episode->store.offer(recorded, T_odom_map.compose(truth), scan, &verdicts));
+    int disagreeing = 0;
+    for (int b = 0; b < scan.beam_count; ++b) disagreeing += verdicts[b] != 0 ? 1 : 0;
+    episode->disagreeing_beams += disagreeing;
+    episode->compared_beams += detector.lastDiscrepancy().compared;
+    if (disagreeing > 0) ++episode->scans_with_verdicts;
+  }
+}
+
+std::unique_ptr<LocalDeltaMappingJob> jobFor(const OccupancyGrid& map) {
+  const DeltaMapperOptions o = testOptions();
+  return std::make_unique<LocalDeltaMappingJob>(map.geometry(), o.grid, o.local, o.store.capacity,
+                                                o.tracker.T_robot_laser);
+}
+
+// The map: the hall with a container at (6.4..7.6, 11.0..12.2); the world: the container
+// moved to (9.4..10.6, 11.0..12.2), beside the robot's path.
+struct MovedBox {
+  MovedBox() {
+    world.fill(6.4, 11.0, 7.6, 12.2, true);
+    map = world.grid();
+    world.fill(6.4, 11.0, 7.6, 12.2, false);
+    world.fill(9.4, 11.0, 10.6, 12.2, true);
+  }
+  World world;
+  OccupancyGrid map{*GridGeometry::create({0, 0, 0}, kRes, 400, 400), OccupancyGridOptions{}};
+};
+
+TEST(LocalDeltaMappingJobTest, MovedBoxEpisodeChangesLittleStructureAndIsMerged) {
+  MovedBox m;
+  Episode episode;
+  buildEpisode(m.world, m.map, Pose2{}, &episode);
+  ASSERT_GT(episode.scans_with_verdicts, 10);  // the detector saw the move
+  auto job = jobFor(m.map);
+  EXPECT_EQ(job->changedStructureFraction(), -1.0);  // before a run
+  ASSERT_TRUE(job->load(episode.store, m.map).isOk());
+  ASSERT_TRUE(job->run().isOk());
+  std::printf("moved box: %d of %d compared beams disagree; changed-structure fraction %.3f (%s)\n",
+              episode.disagreeing_beams, episode.compared_beams, job->changedStructureFraction(),
+              job->reason().c_str());
+  EXPECT_GE(job->changedStructureFraction(), 0.0);
+  EXPECT_LE(job->changedStructureFraction(), 0.5);
+  ASSERT_TRUE(job->accepted()) << job->reason();
+  OccupancyGrid merged = m.map;
+  TimeMap time_map(m.map.geometry(), testOptions().time_map);
+  CellWindow changed;
+  ASSERT_TRUE(job->mergeInto(&merged, &time_map, &changed).isOk());
+  // The box's new face seen from the path (y = 11.0) is occupied now.
+  int occupied = 0, total = 0;
+  for (int cx = int(9.5 / kRes); cx < int(10.5 / kRes); ++cx) {
+    ++total;
+    bool hit = false;
+    for (int cy = int(10.9 / kRes); cy <= int(11.15 / kRes); ++cy) {
+      hit |= merged.state(merged.geometry().linear({cx, cy})) == CellState::kOccupied;
+    }
+    occupied += hit;
+  }
+  EXPECT_GE(occupied, total * 8 / 10) << occupied << " of " << total;
+}
+
+TEST(LocalDeltaMappingJobTest, EpisodeStoredAtShiftedPosesIsRefusedAsAPoseError) {
+  // Every scan was taken 0.3 m from where the store says: along the path, and to its side.
+  for (const Pose2& shift : {Pose2{0.3, 0.0, 0.0}, Pose2{0.0, 0.3, 0.0}}) {
+    SCOPED_TRACE(::testing::Message() << "shift " << shift.x_m << ", " << shift.y_m);
+    MovedBox m;
+    Episode episode;
+    buildEpisode(m.world, m.map, shift, &episode);
+    Episode exact;
+    buildEpisode(m.world, m.map, Pose2{}, &exact);
+    auto job = jobFor(m.map);
+    ASSERT_TRUE(job->load(episode.store, m.map).isOk());
+    ASSERT_TRUE(job->run().isOk());
+    std::printf(
+        "shift (%.1f, %.1f): %d of %d compared beams disagree (%d at the true poses) in %d of %d "
+        "scans; changed-structure fraction %.3f: %s\n",
+        shift.x_m, shift.y_m, episode.disagreeing_beams, episode.compared_beams,
+        exact.disagreeing_beams, episode.scans_with_verdicts, episode.store.size(),
+        job->changedStructureFraction(), job->reason().c_str());
+    // The walls disagree in every scan, far more beams than the moved box alone explains.
+    ASSERT_EQ(episode.scans_with_verdicts, episode.store.size());
+    ASSERT_GT(episode.disagreeing_beams, exact.disagreeing_beams * 3 / 2);
+    EXPECT_FALSE(job->accepted());
+    EXPECT_EQ(job->reason().rfind("refused:", 0), 0u) << job->reason();
+    EXPECT_NE(job->reason().find("pose error"), std::string::npos) << job->reason();
+    EXPECT_GT(job->changedStructureFraction(), 0.5);
+    // Nothing is merged.
+    OccupancyGrid merged = m.map;
+    TimeMap time_map(m.map.geometry(), testOptions().time_map);
+    CellWindow changed;
+    EXPECT_FALSE(job->mergeInto(&merged, &time_map, &changed).isOk());
+    EXPECT_EQ(merged.data(), m.map.data());
+    // With the gate opened fully the same episode gets past it, to the aligner's verdict.
+    LocalDeltaMappingOptions open = testOptions().local;
+    open.max_changed_structure_fraction = 1.0;
+    LocalDeltaMappingJob lenient(m.map.geometry(), testOptions().grid, open,
+                                 testOptions().store.capacity, Pose2{});
+    ASSERT_TRUE(lenient.load(episode.store, m.map).isOk());
+    ASSERT_TRUE(lenient.run().isOk());
+    std::printf("  gate open: %s (%s), overlay (%.3f, %.3f, %.4f)\n",
+                lenient.accepted() ? "accepted" : "not accepted", lenient.reason().c_str(),
+                lenient.alignment().transform().x_m, lenient.alignment().transform().y_m,
+                lenient.alignment().transform().theta_rad);
+    EXPECT_EQ(lenient.changedStructureFraction(), job->changedStructureFraction());
+    EXPECT_EQ(lenient.reason().find("refused:"), std::string::npos) << lenient.reason();
+  }
+}
+
+TEST(LocalDeltaMappingJobTest, MaxChangedStructureFractionOptionValidates) {
+  for (const double v : {-0.01, 1.01, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    LocalDeltaMappingOptions o;
+    o.max_changed_structure_fraction = v;
+    const Status s = o.validate();
+    EXPECT_FALSE(s.isOk()) << v;
+    EXPECT_NE(s.message().find("max_changed_structure_fraction"), std::string::npos) << s.message();
+    DeltaMapperOptions d = testOptions();
+    d.local.max_changed_structure_fraction = v;
+    World world;
+    EXPECT_FALSE(DeltaMapper::create(d, world.grid()).isOk()) << v;
+  }
+  for (const double v : {0.0, 0.5, 1.0}) {
+    LocalDeltaMappingOptions o;
+    o.max_changed_structure_fraction = v;
+    EXPECT_TRUE(o.validate().isOk()) << v;
+  }
 }
 
 }  // namespace
