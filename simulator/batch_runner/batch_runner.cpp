@@ -320,6 +320,7 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "changes_seen" << YAML::Value << rr.changes_seen;
     y << YAML::Key << "changes_scored" << YAML::Value << rr.changes_scored;
     y << YAML::Key << "changes_mapped_within_60s" << YAML::Value << rr.changes_mapped;
+    y << YAML::Key << "changes_mapped_within_60s_strict" << YAML::Value << rr.changes_mapped_strict;
     y << YAML::Key << "map_cells_changed" << YAML::Value << rr.cells_changed;
     y << YAML::Key << "false_changes" << YAML::Value << rr.false_changes;
     y << YAML::Key << "false_change_ratio" << YAML::Value
@@ -578,12 +579,16 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   }
   s = writeFile(run_dir + "/changes_seen.csv", seen_csv);
   if (!s) return s;
-  std::string mapped_csv = "index,robot,seen_t_s,checked_t_s,agree,disagree,mapped\n";
+  std::string mapped_csv =
+      "index,robot,seen_t_s,checked_t_s,agree,disagree,mapped,agree_strict,disagree_strict,"
+      "mapped_strict\n";
   for (auto& r : robots) {
     for (const ChangeScore& cs : r->scorer->scores()) {
-      std::snprintf(line, sizeof(line), "%d,%s,%.2f,%.2f,%lld,%lld,%d\n", cs.change,
+      std::snprintf(line, sizeof(line), "%d,%s,%.2f,%.2f,%lld,%lld,%d,%lld,%lld,%d\n", cs.change,
                     r->spec.name.c_str(), cs.seen_s, cs.checked_s, static_cast<long long>(cs.agree),
-                    static_cast<long long>(cs.disagree), cs.mapped ? 1 : 0);
+                    static_cast<long long>(cs.disagree), cs.mapped ? 1 : 0,
+                    static_cast<long long>(cs.agree_strict),
+                    static_cast<long long>(cs.disagree_strict), cs.mapped_strict ? 1 : 0);
       mapped_csv += line;
     }
   }
@@ -634,6 +639,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     x.changes_seen = r->observer.seenCount();
     x.changes_scored = static_cast<int>(r->scorer->scores().size());
     x.changes_mapped = r->scorer->mappedCount();
+    x.changes_mapped_strict = r->scorer->mappedStrictCount();
     if (const core::OccupancyGrid* map = r->brain->map();
         map != nullptr && map->geometry().sameAs(world.geometry())) {
       const FalseChangeCount f =

@@ -21,8 +21,9 @@ struct RobotRunResult {
   double distance_m = 0.0;  // ground-truth path length
   int stall_events = 0;
   int changes_seen = 0;
-  int changes_scored = 0;          // seen changes whose 60 s deadline passed within the run
-  int changes_mapped = 0;          // ... that were in the map, correctly, by then
+  int changes_scored = 0;  // seen changes whose 60 s deadline passed within the run
+  int changes_mapped = 0;  // ... that were in the map, correctly, by then (surfaces ±1 cell)
+  int changes_mapped_strict = 0;   // ... the same judged cell by cell
   std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
   std::int64_t false_changes = 0;  // ... where the world never changed (see FalseChangeCount)
   std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end

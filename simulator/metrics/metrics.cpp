@@ -137,6 +137,28 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
         if (m == core::CellState::kUnknown) continue;
         const auto t = static_cast<core::CellState>(truth.cells[static_cast<std::size_t>(i)]);
         if (m == t) {
+          ++score.agree_strict;
+          ++score.agree;
+          continue;
+        }
+        ++score.disagree_strict;
+        // A surface mapped a cell or so off still agrees with the tolerance.
+        const int r = surface_tolerance_cells_;
+        bool near = false;
+        for (int dy = -r; dy <= r && !near; ++dy) {
+          for (int dx = -r; dx <= r && !near; ++dx) {
+            const core::CellIndex q{cx + dx, cy + dy};
+            if ((dx == 0 && dy == 0) || !geometry.contains(q)) continue;
+            const std::int64_t j = geometry.linear(q);
+            if (m == core::CellState::kOccupied) {
+              near = truth.cells[static_cast<std::size_t>(j)] ==
+                     static_cast<std::uint8_t>(core::CellState::kOccupied);
+            } else if (m == core::CellState::kFree && t == core::CellState::kOccupied) {
+              near = map.state(j) == core::CellState::kOccupied;
+            }
+          }
+        }
+        if (near) {
           ++score.agree;
         } else {
           ++score.disagree;
@@ -145,6 +167,8 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
     }
     const std::int64_t n = score.agree + score.disagree;
     score.mapped = n >= min_cells_ && double(score.agree) >= min_agreement_ * double(n);
+    score.mapped_strict =
+        n >= min_cells_ && double(score.agree_strict) >= min_agreement_ * double(n);
     scores_.push_back(score);
   }
 }
@@ -152,6 +176,12 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
 int ChangeMapScorer::mappedCount() const {
   int n = 0;
   for (const auto& s : scores_) n += s.mapped ? 1 : 0;
+  return n;
+}
+
+int ChangeMapScorer::mappedStrictCount() const {
+  int n = 0;
+  for (const auto& s : scores_) n += s.mapped_strict ? 1 : 0;
   return n;
 }
 

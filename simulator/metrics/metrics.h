@@ -85,22 +85,30 @@ class ChangeObserver {
 // above exp(-(t - t_change) / C_t), i.e. a ray touched the cell since) are compared with the
 // ground truth; the change counts as mapped when at least min_agreement of at least min_cells
 // such cells agree. Cells the laser cannot see (a new container's interior) are not judged.
+// Two verdicts: strict (cell by cell) and with a surface tolerance of surface_tolerance_cells:
+// a map cell that disagrees only because a surface is mapped that many cells off (an occupied
+// map cell with occupied truth that near, or a free map cell over occupied truth with an
+// occupied map cell that near) agrees. One cell is 5 cm, about the localisation error.
 struct ChangeScore {
   int change = -1;
   double seen_s = -1.0;
   double checked_s = -1.0;
-  std::int64_t agree = 0;
-  std::int64_t disagree = 0;
-  bool mapped = false;
+  std::int64_t agree = 0;     // with the surface tolerance
+  std::int64_t disagree = 0;  // with the surface tolerance
+  bool mapped = false;        // with the surface tolerance
+  std::int64_t agree_strict = 0;
+  std::int64_t disagree_strict = 0;
+  bool mapped_strict = false;
 };
 class ChangeMapScorer {
  public:
   ChangeMapScorer(double deadline_s, double forgetting_time_s, double min_agreement = 0.8,
-                  int min_cells = 4)
+                  int min_cells = 4, int surface_tolerance_cells = 1)
       : deadline_s_(deadline_s),
         forgetting_time_s_(forgetting_time_s),
         min_agreement_(min_agreement),
-        min_cells_(min_cells) {}
+        min_cells_(min_cells),
+        surface_tolerance_cells_(surface_tolerance_cells) {}
   // Scores every seen change whose deadline has passed (call often; cheap when nothing is due).
   // seen_at: ChangeObserver::seenAt(); changes: the forklift's log; truth: current ground truth.
   void check(core::TimestampUs now_us, const std::vector<core::TimestampUs>& seen_at,
@@ -109,10 +117,12 @@ class ChangeMapScorer {
              const core::TimeMap& time_map);
   const std::vector<ChangeScore>& scores() const { return scores_; }
   int mappedCount() const;
+  int mappedStrictCount() const;
 
  private:
   double deadline_s_, forgetting_time_s_, min_agreement_;
   int min_cells_;
+  int surface_tolerance_cells_;
   std::vector<ChangeScore> scores_;  // one per scored change
   std::vector<std::uint8_t> done_;   // per change index
 };

@@ -191,6 +191,43 @@ TEST(ChangeMapScorerTest, MappedWhenObservedCellsAgreeAndUnobservedAreNotJudged)
   EXPECT_FALSE(blind.scores()[0].mapped);
 }
 
+TEST(ChangeMapScorerTest, SurfaceOneCellOffAgreesWithTheToleranceOnly) {
+  ScorerWorld w;
+  w.time_map.step(100.0);
+  w.paint(&w.truth, &w.map, true, true);  // a container added and mapped, observed after
+  // ... but its surface mapped one cell off along x: column 80 free, column 100 occupied.
+  for (int cy = 80; cy < 100; ++cy) {
+    w.map.setLogOdds(w.g.linear({80, cy}), w.map.options().clamp_min);
+    w.map.setLogOdds(w.g.linear({100, cy}), w.map.options().clamp_max);
+    w.time_map.touch(w.g.linear({100, cy}));  // observed too
+  }
+  std::vector<core::TimestampUs> seen = {core::secondsToUs(105)};
+  ChangeMapScorer scorer(60.0, w.time_map.options().forgetting_time_s);
+  w.time_map.step(65.0);
+  scorer.check(core::secondsToUs(170), seen, {w.change}, w.g, w.truth, w.map, w.time_map);
+  ASSERT_EQ(scorer.scores().size(), 1u);
+  const ChangeScore& s = scorer.scores()[0];
+  EXPECT_EQ(s.disagree_strict, 40);  // both columns, cell by cell
+  EXPECT_EQ(s.disagree, 0);          // a surface one cell off
+  EXPECT_EQ(s.agree + s.disagree, s.agree_strict + s.disagree_strict);
+  // Two cells off is not tolerated.
+  ScorerWorld v;
+  v.time_map.step(100.0);
+  v.paint(&v.truth, &v.map, true, true);
+  for (int cy = 80; cy < 100; ++cy) {
+    for (int cx : {80, 81}) v.map.setLogOdds(v.g.linear({cx, cy}), v.map.options().clamp_min);
+  }
+  ChangeMapScorer far(60.0, v.time_map.options().forgetting_time_s);
+  v.time_map.step(65.0);
+  far.check(core::secondsToUs(170), seen, {v.change}, v.g, v.truth, v.map, v.time_map);
+  ASSERT_EQ(far.scores().size(), 1u);
+  EXPECT_EQ(far.scores()[0].disagree, 20);  // column 80: the nearest mapped surface is 2 away
+  EXPECT_EQ(far.scores()[0].disagree_strict, 40);
+  EXPECT_TRUE(s.mapped);
+  EXPECT_EQ(scorer.mappedCount(), 1);
+  EXPECT_EQ(scorer.mappedStrictCount(), s.mapped_strict ? 1 : 0);
+}
+
 TEST(FalseChangeTest, CountsMapChangesWhereTheWorldStayedTheSame) {
   ScorerWorld w;
   const core::TriStateGrid m0 = w.truth;
