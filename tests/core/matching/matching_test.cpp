@@ -890,13 +890,20 @@ TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseAgainstOdom
 // ---------------------------------------------------------------------------------------------
 // Degeneracy-aware correction: a 60 m corridor of two parallel walls and nothing else; with
 // the laser's range cut to 8 m, a robot at x = 30 sees no end, so its scans say nothing about x.
+// A variant has a 0.2 m bump on the south wall at x = 31: a few stray endpoints that pull x a
+// little, too little to observe it.
 
 struct LongCorridor {
-  LongCorridor()
+  explicit LongCorridor(bool bump)
       : geometry(GridGeometry::create(Pose2{-0.525, -0.225}, 0.05, 1220, 100).value()),
-        map(testing::rasterize({{0.0, 0.0, 60.0, 0.2}, {0.0, 4.0, 60.0, 4.2}}, geometry)),
+        map(testing::rasterize(boxes(bump), geometry)),
         field(geometry, Corridor::fieldOptions()) {
     EXPECT_TRUE(field.rebuild(map).isOk());
+  }
+  static std::vector<Box> boxes(bool bump) {
+    std::vector<Box> b = {{0.0, 0.0, 60.0, 0.2}, {0.0, 4.0, 60.0, 4.2}};
+    if (bump) b.push_back({31.0, 0.2, 31.2, 0.4});
+    return b;
   }
   GridGeometry geometry;
   OccupancyGrid map;
@@ -904,7 +911,12 @@ struct LongCorridor {
 };
 
 const LongCorridor& longCorridor() {
-  static const LongCorridor* c = new LongCorridor();
+  static const LongCorridor* c = new LongCorridor(false);
+  return *c;
+}
+
+const LongCorridor& bumpyCorridor() {
+  static const LongCorridor* c = new LongCorridor(true);
   return *c;
 }
 
@@ -922,8 +934,9 @@ Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> translationalInformation(
 }
 
 struct DegeneracyRun {
-  double max_step_m = 0.0;  // largest |estimate x - predicted x| of a scan
-  Pose2 final_error;        // truth⁻¹ · estimate after the last scan
+  double max_step_m = 0.0;    // largest |estimate x - predicted x| of a scan
+  double total_step_m = 0.0;  // sum of (estimate x - predicted x) over the scans
+  Pose2 final_error;          // truth⁻¹ · estimate after the last scan
   int degenerate_scans = 0;
   int corrected_scans = 0;
   int lost_scans = 0;
@@ -931,8 +944,8 @@ struct DegeneracyRun {
 
 // Drives `scans` scans along the centre line of the long corridor from x = 30 m, 5 cm per
 // scan, with exact odometry and scans cast at the truth; the tracker starts `offset` off.
-DegeneracyRun runLongCorridor(const PoseTrackerOptions& options, const Pose2& offset, int scans) {
-  const LongCorridor& c = longCorridor();
+DegeneracyRun runLongCorridor(const PoseTrackerOptions& options, const Pose2& offset, int scans,
+                              const LongCorridor& c = longCorridor()) {
   const Pose2 T_odom_map{-4.0, 7.0, -0.6};  // the odometry frame is arbitrary
   Pose2 truth{30.0, 2.1, 0.0};
   PoseTracker tracker(options);
@@ -947,6 +960,7 @@ DegeneracyRun runLongCorridor(const PoseTrackerOptions& options, const Pose2& of
     const TrackingEstimate& e =
         tracker.onScan(&c.field, castScan(c.map, truth, kShortRangeM), odom, &c.map);
     run.max_step_m = std::max(run.max_step_m, std::abs(e.T_map_robot.x_m - predicted.x_m));
+    run.total_step_m += e.T_map_robot.x_m - predicted.x_m;
     if (e.corrected) ++run.corrected_scans;
     if (e.state != TrackingState::kTracking) ++run.lost_scans;
   }
@@ -1012,6 +1026,28 @@ TEST(PoseTrackerTest, DegenerateCorridorKeepsTheAlongTrackPredictionAndCorrectsC
   // Disabled: the check never fires.
   EXPECT_EQ(along_off.degenerate_scans, 0);
   EXPECT_EQ(along_off.corrected_scans, kScans);
+}
+
+TEST(PoseTrackerTest, StrayEndpointsInADegenerateCorridorDoNotCorrectAlongTrack) {
+  const LongCorridor& c = bumpyCorridor();
+  constexpr int kScans = 20;
+  const DegeneracyRun kept =
+      runLongCorridor(PoseTrackerOptions(), Pose2{0.10, 0.0, 0.0}, kScans, c);
+  PoseTrackerOptions off;
+  off.degeneracy_ratio = 0.0;
+  const DegeneracyRun pulled = runLongCorridor(off, Pose2{0.10, 0.0, 0.0}, kScans, c);
+  std::printf(
+      "corridor with a bump: along-track offset %.4f m with the check (largest step %.5f m), "
+      "%.4f m without (the bump pulled x by %.4f m)\n",
+      kept.final_error.x_m, kept.max_step_m, pulled.final_error.x_m, pulled.total_step_m);
+  // Without the check the bump's endpoints do move x: that is what the check has to drop.
+  ASSERT_LT(pulled.total_step_m, -0.01);
+  EXPECT_EQ(pulled.degenerate_scans, 0);
+  EXPECT_EQ(kept.degenerate_scans, kScans);
+  EXPECT_EQ(kept.corrected_scans, kScans);
+  EXPECT_LT(kept.max_step_m, 0.001);
+  EXPECT_NEAR(kept.final_error.x_m, 0.10, 0.002);
+  EXPECT_LT(std::abs(kept.final_error.y_m), 0.02);
 }
 
 TEST(PoseTrackerTest, ScanSeeingTheStubIsNotDegenerateAndCorrectsAlongTrack) {
