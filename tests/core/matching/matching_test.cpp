@@ -890,8 +890,8 @@ TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseAgainstOdom
 // ---------------------------------------------------------------------------------------------
 // Degeneracy-aware correction: a 60 m corridor of two parallel walls and nothing else; with
 // the laser's range cut to 8 m, a robot at x = 30 sees no end, so its scans say nothing about x.
-// A variant has a 0.2 m bump on the south wall at x = 31: a few stray endpoints that pull x a
-// little, too little to observe it.
+// A variant has a 0.2 m bump on the south wall at x = 31: a few stray endpoints whose pull on x
+// stays below degeneracy_ratio of what the walls say about y.
 
 struct LongCorridor {
   explicit LongCorridor(bool bump)
