@@ -325,6 +325,10 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "false_changes" << YAML::Value << rr.false_changes;
     y << YAML::Key << "false_change_ratio" << YAML::Value
       << (rr.cells_changed > 0 ? double(rr.false_changes) / double(rr.cells_changed) : 0.0);
+    y << YAML::Key << "false_changes_tolerant" << YAML::Value << rr.false_changes_tolerant;
+    y << YAML::Key << "false_change_ratio_tolerant" << YAML::Value
+      << (rr.cells_changed > 0 ? double(rr.false_changes_tolerant) / double(rr.cells_changed)
+                               : 0.0);
     y << YAML::Key << "stale_cells" << YAML::Value << rr.stale_cells;
     y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
     y << YAML::EndMap;
@@ -647,6 +651,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       x.cells_changed = f.changed;
       x.false_changes = f.false_changes;
       x.stale_cells = f.stale;
+      x.false_changes_tolerant = f.false_changes_tolerant;
     }
     x.final_acceptance = r->last_acceptance;
     rr.robots.push_back(x);

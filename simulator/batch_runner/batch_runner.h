@@ -27,7 +27,8 @@ struct RobotRunResult {
   std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
   std::int64_t false_changes = 0;  // ... where the world never changed (see FalseChangeCount)
   std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end
-  double final_acceptance = -1.0;  // -1: the brain keeps no map
+  std::int64_t false_changes_tolerant = 0;  // false changes but surfaces one cell off
+  double final_acceptance = -1.0;           // -1: the brain keeps no map
 };
 
 // Figures of one run (one seed).

@@ -212,6 +212,7 @@ FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::T
     }
   }
   const auto kUnknown = static_cast<std::uint8_t>(core::CellState::kUnknown);
+  const auto kOccupied = static_cast<std::uint8_t>(core::CellState::kOccupied);
   for (std::int64_t i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const auto s = static_cast<std::uint8_t>(map.state(i));
@@ -219,7 +220,23 @@ FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::T
     if (dynamic[k] && s != truth_now.cells[k]) ++out.stale;
     if (s == m0.cells[k]) continue;
     ++out.changed;
-    if (!dynamic[k]) ++out.false_changes;
+    if (dynamic[k]) continue;
+    ++out.false_changes;
+    const core::CellIndex c = g.fromLinear(i);
+    bool near = false;
+    for (int dy = -1; dy <= 1 && !near; ++dy) {
+      for (int dx = -1; dx <= 1 && !near; ++dx) {
+        const core::CellIndex q{c.cx + dx, c.cy + dy};
+        if ((dx == 0 && dy == 0) || !g.contains(q)) continue;
+        const auto j = static_cast<std::size_t>(g.linear(q));
+        if (s == kOccupied) {
+          near = truth_now.cells[j] == kOccupied;
+        } else if (truth_now.cells[k] == kOccupied) {
+          near = map.state(g.linear(q)) == core::CellState::kOccupied;
+        }
+      }
+    }
+    if (!near) ++out.false_changes_tolerant;
   }
   return out;
 }

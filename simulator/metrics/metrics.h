@@ -137,7 +137,14 @@ struct FalseChangeCount {
   std::int64_t changed = 0;        // map cells whose tri-state differs from M0
   std::int64_t false_changes = 0;  // ... where the world never changed
   std::int64_t stale = 0;          // cells the world changed whose map state differs from truth
+  // False changes that are a surface mapped one cell off (an occupied map cell next to occupied
+  // truth, or a free map cell over occupied truth next to an occupied map cell) left out: the
+  // same one-cell tolerance as ChangeMapScorer's.
+  std::int64_t false_changes_tolerant = 0;
   double ratio() const { return changed == 0 ? 0.0 : double(false_changes) / double(changed); }
+  double toleranceRatio() const {
+    return changed == 0 ? 0.0 : double(false_changes_tolerant) / double(changed);
+  }
 };
 // changes: the fork-lift's log (the areas the world changed); may be empty.
 FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::TriStateGrid& m0,

@@ -238,8 +238,16 @@ TEST(FalseChangeTest, CountsMapChangesWhereTheWorldStayedTheSame) {
   EXPECT_EQ(f.false_changes, 1);
   EXPECT_EQ(f.stale, 0);
   EXPECT_NEAR(f.ratio(), 1.0 / 401, 1e-12);
+  // The false cell at (10, 10) is far from any surface: false with the tolerance too.
+  EXPECT_EQ(f.false_changes_tolerant, 1);
+  // A cell next to the painted block (occupied truth one cell away) is tolerated.
+  w.map.setLogOdds(w.g.linear({79, 85}), w.map.options().clamp_max);
+  const FalseChangeCount t = countFalseChanges(w.map, m0, w.truth, {w.change});
+  EXPECT_EQ(t.false_changes, 2);
+  EXPECT_EQ(t.false_changes_tolerant, 1);
+  EXPECT_NEAR(t.toleranceRatio(), 1.0 / 402, 1e-12);
   // Without the change in the log every changed cell is false.
-  EXPECT_EQ(countFalseChanges(w.map, m0, w.truth, {}).false_changes, 401);
+  EXPECT_EQ(countFalseChanges(w.map, m0, w.truth, {}).false_changes, 402);
 }
 
 TEST(FalseChangeTest, ASlotChangedAndChangedBackIsStaleNotFalse) {
