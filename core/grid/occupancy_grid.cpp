@@ -104,6 +104,17 @@ void OccupancyGrid::toTriState(TriStateGrid* out) const {
   }
 }
 
+ProbabilityGrid toProbabilityGrid(const TriStateGrid& grid) {
+  ProbabilityGrid p;
+  p.geometry = grid.geometry;
+  p.cells.resize(grid.cells.size());
+  for (std::size_t i = 0; i < grid.cells.size(); ++i) {
+    const auto s = static_cast<CellState>(grid.cells[i]);
+    p.cells[i] = s == CellState::kOccupied ? 100 : s == CellState::kFree ? 0 : -1;
+  }
+  return p;
+}
+
 void OccupancyGrid::toProbability(ProbabilityGrid* out) const {
   out->geometry = geometry_;
   out->cells.resize(cells_.size());

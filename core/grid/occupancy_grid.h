@@ -25,6 +25,10 @@ struct TriStateGrid {
   std::vector<std::uint8_t> cells;  // values of CellState
 };
 
+// A tri-state grid as a probability grid (occupied 100, free 0, unknown -1), e.g. to save it
+// as a ROS map.
+ProbabilityGrid toProbabilityGrid(const TriStateGrid& grid);
+
 // Parameters of the integer log-odds model. Units: 1 log-odds unit = 0.01 nats.
 struct OccupancyGridOptions {
   std::int16_t hit_delta = 85;    // added on a hit  (p_hit 0.70 → 0.85 nats)

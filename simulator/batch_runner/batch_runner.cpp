@@ -609,12 +609,12 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       s = saveRobotMaps(*r, run_dir, "");
       if (!s) return s;
     }
-    const core::ProbabilityGrid truth = truthToProbability(world.truth());
+    const core::ProbabilityGrid truth = core::toProbabilityGrid(world.truth());
     s = hal::saveRosMap(run_dir + "/world_truth.yaml", truth);
     if (!s) return s;
     s = hal::saveMapPng(run_dir + "/world_truth.png", truth);
     if (!s) return s;
-    s = hal::saveRosMap(run_dir + "/world_initial.yaml", truthToProbability(initial_truth));
+    s = hal::saveRosMap(run_dir + "/world_initial.yaml", core::toProbabilityGrid(initial_truth));
     if (!s) return s;
     s = saveTracesPng(world, robots, scenario.trace_png_scale, run_dir + "/traces.png");
     if (!s) return s;

@@ -13,17 +13,6 @@ std::int64_t stepsOf(double period_s, double dt_s) {
   return std::max<std::int64_t>(1, std::llround(period_s / dt_s));
 }
 
-core::ProbabilityGrid truthToProbability(const core::TriStateGrid& truth) {
-  core::ProbabilityGrid p;
-  p.geometry = truth.geometry;
-  p.cells.resize(truth.cells.size());
-  for (std::size_t i = 0; i < truth.cells.size(); ++i) {
-    const auto s = static_cast<core::CellState>(truth.cells[i]);
-    p.cells[i] = s == core::CellState::kOccupied ? 100 : s == core::CellState::kFree ? 0 : -1;
-  }
-  return p;
-}
-
 int formatChangeRow(int index, const MapChange& change, char* out, std::size_t capacity) {
   return std::snprintf(out, capacity, "%d,%.2f,%d,%s,%.3f,%.3f,%.3f,%.3f,%d\n", index,
                        core::usToSeconds(change.stamp_us), change.slot,

@@ -111,8 +111,6 @@ class TeamWorld {
 
 // Physics steps in one period (at least 1).
 std::int64_t stepsOf(double period_s, double dt_s);
-// The ground truth as a ROS map (occupied 100, free 0, unknown -1).
-core::ProbabilityGrid truthToProbability(const core::TriStateGrid& truth);
 // Header of changes.csv, the forklift's log.
 inline constexpr const char kChangesCsvHeader[] =
     "index,t_s,slot,action,x_m,y_m,w_m,h_m,filled_after\n";

@@ -594,10 +594,10 @@ Status WorldServer::writeOutputs() {
   if (f == nullptr) return ioError("cannot open " + changes_path + " for writing");
   const bool written = std::fwrite(changes.data(), 1, changes.size(), f) == changes.size();
   if (std::fclose(f) != 0 || !written) return ioError("cannot write " + changes_path);
-  const core::ProbabilityGrid truth = truthToProbability(team_->world().truth());
+  const core::ProbabilityGrid truth = core::toProbabilityGrid(team_->world().truth());
   if (Status s = hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth); !s) return s;
   return hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
-                         truthToProbability(team_->initialTruth()));
+                         core::toProbabilityGrid(team_->initialTruth()));
 }
 
 }  // namespace deltamap::sim

@@ -156,13 +156,7 @@ void runAlign(const AlignArgs& args) {
   }
   if (!args.out.empty()) {
     const core::TriStateGrid merged = mergeMaps(a, b, r.transform());
-    core::ProbabilityGrid out;
-    out.geometry = merged.geometry;
-    out.cells.resize(merged.cells.size());
-    for (std::size_t i = 0; i < merged.cells.size(); ++i) {
-      const auto s = static_cast<core::CellState>(merged.cells[i]);
-      out.cells[i] = s == core::CellState::kFree ? 0 : s == core::CellState::kOccupied ? 100 : -1;
-    }
+    const core::ProbabilityGrid out = core::toProbabilityGrid(merged);
     failIf(hal::saveRosMap(args.out, out, hal::RosMapMode::kTrinary));
     if (!args.json) std::cout << "merged map:         " << args.out << "\n";
   }

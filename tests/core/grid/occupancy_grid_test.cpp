@@ -117,6 +117,26 @@ TEST(OccupancyGridTest, ProbabilityRoundTripKeepsEveryTriState) {
   }
 }
 
+TEST(OccupancyGridTest, TriStateToProbabilityGridAndBack) {
+  const GridGeometry g = *GridGeometry::create({0, 0, 0}, 0.1, 3, 1);
+  TriStateGrid t{
+      g,
+      {static_cast<std::uint8_t>(CellState::kFree), static_cast<std::uint8_t>(CellState::kOccupied),
+       static_cast<std::uint8_t>(CellState::kUnknown)}};
+  const ProbabilityGrid p = toProbabilityGrid(t);
+  EXPECT_TRUE(p.geometry.sameAs(g));
+  ASSERT_EQ(p.cells.size(), 3u);
+  EXPECT_EQ(p.cells[0], 0);
+  EXPECT_EQ(p.cells[1], 100);
+  EXPECT_EQ(p.cells[2], -1);
+  // Loaded into a grid, it gives the same tri-state back.
+  OccupancyGrid grid(g, OccupancyGridOptions{});
+  ASSERT_TRUE(grid.fromProbability(p).isOk());
+  TriStateGrid back;
+  grid.toTriState(&back);
+  EXPECT_EQ(back.cells, t.cells);
+}
+
 TEST(OccupancyGridTest, FromProbabilityRefusesBadInputAndKeepsTheMap) {
   OccupancyGrid g(geometry(), OccupancyGridOptions{});
   g.setLogOdds(3, 77);
