@@ -391,7 +391,10 @@ TEST(P2osDriverTest, KeepAliveIsPulseWhenIdleAndCommandWhenMoving) {
   const int vel_before = robot.count(p2os::kVel);
   EXPECT_TRUE(waitFor([&] { return robot.count(p2os::kVel) >= vel_before + 3; }));
   EXPECT_EQ(driver.stats().reconnects, 0u);
-  EXPECT_GE(driver.counters().keepalives, 5u);
+  // 3 PULSEs and at least 2 VELs beyond the command itself were keep-alives; the robot may see
+  // a packet a moment before the driver's counter moves, so wait for the counter too.
+  EXPECT_TRUE(waitFor([&] { return driver.counters().keepalives >= 5u; }))
+      << driver.counters().keepalives;
   pump.stop();
 }
 
