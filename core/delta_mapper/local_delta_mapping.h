@@ -132,8 +132,8 @@ class LocalDeltaMappingJob {
   ScanGraphAligner graph_;
   DeltaMapRenderer renderer_;
   MapAligner aligner_;
-  TriStateGrid delta_full_;    // renderer output, map geometry
-  TriStateGrid delta_;         // cropped to the observed window (+ margin)
+  TriStateGrid delta_full_;  // renderer output, map geometry
+  TriStateGrid delta_;       // cropped to the observed window (+ margin)
   AlignmentResult alignment_;
   int count_ = 0;
   std::int64_t suppressed_cells_ = 0;

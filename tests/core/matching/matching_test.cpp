@@ -612,8 +612,8 @@ TEST(PoseTrackerTest, PerScanPathDoesNotAllocate) {
 
 // ---------------------------------------------------------------------------------------------
 // Consistency gate: a corridor (two long walls along x, no end walls in reach) whose only
-// perpendicular feature is a short stub on the south wall; in the world a box stands in front
-// of the stub, hiding it, with faces 0.5 m from the stub's: within the field's reach, so
+// perpendicular feature is a short spur on the south wall; in the world a box stands in front
+// of the spur, hiding it, with faces 0.5 m from the spur's: within the field's reach, so
 // matched they pull the pose along the corridor, where the walls leave x to odometry.
 
 struct Corridor {
@@ -635,7 +635,7 @@ struct Corridor {
   }
   static LikelihoodFieldOptions fieldOptions() {
     LikelihoodFieldOptions o;
-    o.max_distance_m = 0.8;  // the box faces are within reach of the stub's
+    o.max_distance_m = 0.8;  // the box faces are within reach of the spur's
     return o;
   }
   GridGeometry geometry;
@@ -822,7 +822,7 @@ TEST(PoseTrackerTest, LostTrackerRelocalizesWithinItsWindow) {
   const Corridor& c = corridor();
   PoseTrackerOptions o;  // laser at the robot's origin
   const Pose2 truth{19.0, 2.1, 0.0};
-  const Scan scan = castScan(c.map, truth);  // the stub ahead fixes x, the walls y and θ
+  const Scan scan = castScan(c.map, truth);  // the spur ahead fixes x, the walls y and θ
   PoseTracker tracker(o);
   // Started 1.2 m sideways and 0.3 rad off, beyond the field's reach: no ordinary match there.
   tracker.initialize(Pose2{19.0, 3.3, 0.3}, Pose2{});
@@ -850,7 +850,7 @@ TEST(PoseTrackerTest, LostTrackerRelocalizesWithinItsWindow) {
   EXPECT_EQ(stuck.state(), TrackingState::kLost);
 }
 
-TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseAgainstOdometry) {
+TEST(PoseTrackerTest, OdometryWatchdogDropsCorrectionsThatHoldThePoseWhileOdometryMoves) {
   const Corridor& c = corridor();
   PoseTrackerOptions o;
   const Pose2 truth{19.0, 2.1, 0.0};
@@ -985,13 +985,13 @@ TEST(PoseTrackerTest, CorridorPointInformationIsWeakAlongTheCorridor) {
     EXPECT_LT(weak, 0.01 * strong);
     EXPECT_GT(std::abs(eig.eigenvectors().col(0).x()), 0.99);  // the weak direction is x
   }
-  // Near the stub of the short corridor both directions are observed.
+  // Near the spur of the short corridor both directions are observed.
   const Corridor& s = corridor();
-  const Pose2 at_stub{19.0, 2.1, 0.0};
+  const Pose2 at_spur{19.0, 2.1, 0.0};
   const auto eig =
-      translationalInformation(s.field, castScan(s.map, at_stub, kShortRangeM), at_stub);
+      translationalInformation(s.field, castScan(s.map, at_spur, kShortRangeM), at_spur);
   ASSERT_EQ(eig.info(), Eigen::Success);
-  std::printf("at the stub: information %.4g weakest, %.4g strongest\n", eig.eigenvalues()(0),
+  std::printf("at the spur: information %.4g weakest, %.4g strongest\n", eig.eigenvalues()(0),
               eig.eigenvalues()(1));
   EXPECT_GE(eig.eigenvalues()(0), PoseTrackerOptions().degeneracy_ratio * eig.eigenvalues()(1));
 }
@@ -1050,10 +1050,10 @@ TEST(PoseTrackerTest, StrayEndpointsInADegenerateCorridorDoNotCorrectAlongTrack)
   EXPECT_LT(std::abs(kept.final_error.y_m), 0.02);
 }
 
-TEST(PoseTrackerTest, ScanSeeingTheStubIsNotDegenerateAndCorrectsAlongTrack) {
+TEST(PoseTrackerTest, ScanSeeingTheSpurIsNotDegenerateAndCorrectsAlongTrack) {
   const Corridor& c = corridor();
   const Pose2 truth{19.0, 2.1, 0.0};
-  const Scan scan = castScan(c.map, truth, kShortRangeM);  // the stub at x = 20 ahead
+  const Scan scan = castScan(c.map, truth, kShortRangeM);  // the spur at x = 20 ahead
   PoseTracker tracker{PoseTrackerOptions()};
   tracker.initialize(Pose2{18.9, 2.1, 0.0}, Pose2{});  // 0.10 m short along the corridor
   double first_error = 0.0;
@@ -1063,7 +1063,7 @@ TEST(PoseTrackerTest, ScanSeeingTheStubIsNotDegenerateAndCorrectsAlongTrack) {
     if (i == 0) first_error = e.T_map_robot.x_m - truth.x_m;
   }
   const Pose2 error = truth.between(tracker.estimate().T_map_robot);
-  std::printf("at the stub: along-track error %.4f m after one scan, %.4f m after 30\n",
+  std::printf("at the spur: along-track error %.4f m after one scan, %.4f m after 30\n",
               first_error, error.x_m);
   EXPECT_EQ(tracker.degenerateScans(), 0);
   EXPECT_EQ(tracker.state(), TrackingState::kTracking);
