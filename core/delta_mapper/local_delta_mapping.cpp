@@ -303,21 +303,22 @@ void growMask(int width, int height, int r, std::vector<std::uint8_t>* mask,
 
 }  // namespace
 
+bool LocalDeltaMappingJob::snapshotOccupied(int cx, int cy) const {
+  const CellIndex full{cx + crop_x0_, cy + crop_y0_};
+  return geometry_.contains(full) &&
+         snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] ==
+             static_cast<std::uint8_t>(CellState::kOccupied);
+}
+
 void LocalDeltaMappingJob::computeChangeSupport() {
   if (options_.change_support_radius_m <= 0.0) return;
   const GridGeometry& g = delta_.geometry;
   support_.assign(static_cast<std::size_t>(g.cellCount()), 0);
   removal_.assign(static_cast<std::size_t>(g.cellCount()), 0);
-  const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
   auto mark = [&](std::vector<std::uint8_t>* mask, int cx, int cy) {
     if (cx >= 0 && cy >= 0 && cx < g.width() && cy < g.height()) {
       (*mask)[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
     }
-  };
-  auto mapOccupied = [&](int cx, int cy) {
-    const CellIndex full{cx + crop_x0_, cy + crop_y0_};
-    return geometry_.contains(full) &&
-           snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc;
   };
   for (int i = 0; i < count_; ++i) {
     const Scan& scan = graph_.scan(i);
@@ -335,7 +336,7 @@ void LocalDeltaMappingJob::computeChangeSupport() {
       }
       // Map surfaces the beam passed through: something left there.
       traverseRay(g, laser.x_m, laser.y_m, ex, ey, [&](int cx, int cy) {
-        if (mapOccupied(cx, cy)) {
+        if (snapshotOccupied(cx, cy)) {
           mark(&support_, cx, cy);
           mark(&removal_, cx, cy);
         }
@@ -358,13 +359,7 @@ void LocalDeltaMappingJob::applyChangeSupport() {
   unsupported_cells_ = 0;
   if (options_.change_support_radius_m <= 0.0) return;
   const GridGeometry& g = delta_.geometry;
-  const auto kOcc = static_cast<std::uint8_t>(CellState::kOccupied);
   const auto kFree = static_cast<std::uint8_t>(CellState::kFree);
-  auto mapOccupied = [&](int cx, int cy) {
-    const CellIndex full{cx + crop_x0_, cy + crop_y0_};
-    return geometry_.contains(full) &&
-           snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] == kOcc;
-  };
   const auto kUnknown = static_cast<std::uint8_t>(CellState::kUnknown);
   for (int cy = 0; cy < g.height(); ++cy) {
     for (int cx = 0; cx < g.width(); ++cx) {
@@ -372,7 +367,7 @@ void LocalDeltaMappingJob::applyChangeSupport() {
       const std::uint8_t d = delta_.cells[k];
       if (d == kUnknown) continue;
       // Clearing a map surface needs removal support; anything else the wider support.
-      const bool clears = d == kFree && mapOccupied(cx, cy);
+      const bool clears = d == kFree && snapshotOccupied(cx, cy);
       const bool supported = clears ? removal_[k] != 0 : support_[k] != 0;
       if (!supported) {
         delta_.cells[k] = kUnknown;

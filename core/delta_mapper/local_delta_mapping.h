@@ -147,6 +147,8 @@ class LocalDeltaMappingJob {
   bool accepted_ = false;
   std::string reason_;
 
+  // True when the map snapshot is occupied under cell (cx, cy) of delta_ (the crop).
+  bool snapshotOccupied(int cx, int cy) const;
   // Fills support_ / removal_ from the disagreeing beams at the aligned poses.
   void computeChangeSupport();
   // Leaves out of delta_ the cells no change supports.

@@ -6,6 +6,36 @@
 
 namespace deltamap::sim {
 
+namespace {
+
+// True when the map's state of `cell` differs from the truth only by where a surface lies,
+// within r cells: an occupied map cell with occupied truth that near, or a free map cell over
+// occupied truth with an occupied map cell that near.
+bool surfaceOffByAtMost(const core::OccupancyGrid& map, const core::TriStateGrid& truth,
+                        const core::CellIndex& cell, int r) {
+  const core::GridGeometry& g = map.geometry();
+  const auto kOccupied = static_cast<std::uint8_t>(core::CellState::kOccupied);
+  const core::CellState m = map.state(g.linear(cell));
+  const bool truth_occupied = truth.cells[static_cast<std::size_t>(g.linear(cell))] == kOccupied;
+  if (m != core::CellState::kOccupied && !(m == core::CellState::kFree && truth_occupied)) {
+    return false;
+  }
+  for (int dy = -r; dy <= r; ++dy) {
+    for (int dx = -r; dx <= r; ++dx) {
+      const core::CellIndex q{cell.cx + dx, cell.cy + dy};
+      if ((dx == 0 && dy == 0) || !g.contains(q)) continue;
+      const std::int64_t j = g.linear(q);
+      if (m == core::CellState::kOccupied ? truth.cells[static_cast<std::size_t>(j)] == kOccupied
+                                          : map.state(j) == core::CellState::kOccupied) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
 double localizationError(const core::Pose2& gt, const core::Pose2& est) {
   return std::hypot(gt.x_m - est.x_m, gt.y_m - est.y_m);
 }
@@ -143,21 +173,7 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
         }
         ++score.disagree_strict;
         // A surface mapped a cell or so off still agrees with the tolerance.
-        const int r = surface_tolerance_cells_;
-        bool near = false;
-        for (int dy = -r; dy <= r && !near; ++dy) {
-          for (int dx = -r; dx <= r && !near; ++dx) {
-            const core::CellIndex q{cx + dx, cy + dy};
-            if ((dx == 0 && dy == 0) || !geometry.contains(q)) continue;
-            const std::int64_t j = geometry.linear(q);
-            if (m == core::CellState::kOccupied) {
-              near = truth.cells[static_cast<std::size_t>(j)] ==
-                     static_cast<std::uint8_t>(core::CellState::kOccupied);
-            } else if (m == core::CellState::kFree && t == core::CellState::kOccupied) {
-              near = map.state(j) == core::CellState::kOccupied;
-            }
-          }
-        }
+        const bool near = surfaceOffByAtMost(map, truth, cell, surface_tolerance_cells_);
         if (near) {
           ++score.agree;
         } else {
@@ -212,7 +228,6 @@ FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::T
     }
   }
   const auto kUnknown = static_cast<std::uint8_t>(core::CellState::kUnknown);
-  const auto kOccupied = static_cast<std::uint8_t>(core::CellState::kOccupied);
   for (std::int64_t i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const auto s = static_cast<std::uint8_t>(map.state(i));
@@ -222,20 +237,7 @@ FalseChangeCount countFalseChanges(const core::OccupancyGrid& map, const core::T
     ++out.changed;
     if (dynamic[k]) continue;
     ++out.false_changes;
-    const core::CellIndex c = g.fromLinear(i);
-    bool near = false;
-    for (int dy = -1; dy <= 1 && !near; ++dy) {
-      for (int dx = -1; dx <= 1 && !near; ++dx) {
-        const core::CellIndex q{c.cx + dx, c.cy + dy};
-        if ((dx == 0 && dy == 0) || !g.contains(q)) continue;
-        const auto j = static_cast<std::size_t>(g.linear(q));
-        if (s == kOccupied) {
-          near = truth_now.cells[j] == kOccupied;
-        } else if (truth_now.cells[k] == kOccupied) {
-          near = map.state(g.linear(q)) == core::CellState::kOccupied;
-        }
-      }
-    }
+    const bool near = surfaceOffByAtMost(map, truth_now, g.fromLinear(i), 1);
     if (!near) ++out.false_changes_tolerant;
   }
   return out;
