@@ -317,6 +317,7 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "final_error_m" << YAML::Value << rr.final_error_m;
     y << YAML::Key << "distance_m" << YAML::Value << rr.distance_m;
     y << YAML::Key << "stall_events" << YAML::Value << rr.stall_events;
+    y << YAML::Key << "changes_touched" << YAML::Value << rr.changes_touched;
     y << YAML::Key << "changes_seen" << YAML::Value << rr.changes_seen;
     y << YAML::Key << "changes_scored" << YAML::Value << rr.changes_scored;
     y << YAML::Key << "changes_mapped_within_60s" << YAML::Value << rr.changes_mapped;
@@ -569,15 +570,21 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   if (!s) return s;
   s = writeFile(run_dir + "/acceptance.csv", acceptance_csv);
   if (!s) return s;
-  std::string seen_csv = "index,t_s,robot,seen_t_s,delay_s\n";
+  std::string seen_csv =
+      "index,t_s,robot,seen_t_s,delay_s,touched_t_s,peak_altered_beams,total_altered_beams\n";
   for (std::size_t c = 0; c < forklift.log().size(); ++c) {
     for (auto& r : robots) {
       const auto& seen = r->observer.seenAt();
+      const auto& touched = r->observer.touchedAt();
       const TimestampUs t_seen = c < seen.size() ? seen[c] : -1;
+      const TimestampUs t_touched = c < touched.size() ? touched[c] : -1;
+      const int peak = c < seen.size() ? r->observer.peakAlteredBeams()[c] : 0;
+      const int total = c < seen.size() ? r->observer.totalAlteredBeams()[c] : 0;
       const double t_change = core::usToSeconds(forklift.log()[c].stamp_us);
-      std::snprintf(line, sizeof(line), "%zu,%.2f,%s,%.2f,%.2f\n", c, t_change,
+      std::snprintf(line, sizeof(line), "%zu,%.2f,%s,%.2f,%.2f,%.2f,%d,%d\n", c, t_change,
                     r->spec.name.c_str(), t_seen >= 0 ? core::usToSeconds(t_seen) : -1.0,
-                    t_seen >= 0 ? core::usToSeconds(t_seen) - t_change : -1.0);
+                    t_seen >= 0 ? core::usToSeconds(t_seen) - t_change : -1.0,
+                    t_touched >= 0 ? core::usToSeconds(t_touched) : -1.0, peak, total);
       seen_csv += line;
     }
   }
@@ -641,6 +648,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     x.distance_m = r->distance_m;
     x.stall_events = r->stall_events;
     x.changes_seen = r->observer.seenCount();
+    x.changes_touched = r->observer.touchedCount();
     x.changes_scored = static_cast<int>(r->scorer->scores().size());
     x.changes_mapped = r->scorer->mappedCount();
     x.changes_mapped_strict = r->scorer->mappedStrictCount();

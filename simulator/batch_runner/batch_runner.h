@@ -20,9 +20,10 @@ struct RobotRunResult {
   double final_error_m = 0.0;
   double distance_m = 0.0;  // ground-truth path length
   int stall_events = 0;
-  int changes_seen = 0;
-  int changes_scored = 0;  // seen changes whose 60 s deadline passed within the run
-  int changes_mapped = 0;  // ... that were in the map, correctly, by then (surfaces ±1 cell)
+  int changes_touched = 0;  // a beam ended in or passed through the changed slot
+  int changes_seen = 0;     // the change altered enough beams of one scan (ChangeObserver)
+  int changes_scored = 0;   // seen changes whose 60 s deadline passed within the run
+  int changes_mapped = 0;   // ... that were in the map, correctly, by then (surfaces ±1 cell)
   int changes_mapped_strict = 0;   // ... the same judged cell by cell
   std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
   std::int64_t false_changes = 0;  // ... where the world never changed (see FalseChangeCount)

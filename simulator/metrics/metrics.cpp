@@ -34,6 +34,21 @@ bool surfaceOffByAtMost(const core::OccupancyGrid& map, const core::TriStateGrid
   return false;
 }
 
+// True when the centre of `cell` lies in the area of a change of a slot other than `slot`.
+bool inOtherChangedSlot(const std::vector<MapChange>& changes, int slot,
+                        const core::GridGeometry& g, const core::CellIndex& cell) {
+  double x, y;
+  g.cellCenter(cell, &x, &y);
+  for (const MapChange& c : changes) {
+    if (c.slot == slot) continue;
+    if (x >= c.area.x_m && x <= c.area.x_m + c.area.w_m && y >= c.area.y_m &&
+        y <= c.area.y_m + c.area.h_m) {
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 double localizationError(const core::Pose2& gt, const core::Pose2& est) {
@@ -94,45 +109,98 @@ bool segmentHitsRect(double x0, double y0, double x1, double y1, const RectM& r,
   return true;
 }
 
+namespace {
+
+// Distances along the ray (x, y) + t (cos a, sin a), t >= 0, where it enters and leaves the
+// rectangle; false when it misses.
+bool rayThroughRect(double x, double y, double c, double s, const RectM& r, double* t_in,
+                    double* t_out) {
+  double t0 = 0.0, t1 = 1e9;
+  const double d[2] = {c, s};
+  const double p[2] = {x, y};
+  const double lo[2] = {r.x_m, r.y_m}, hi[2] = {r.x_m + r.w_m, r.y_m + r.h_m};
+  for (int k = 0; k < 2; ++k) {
+    if (std::abs(d[k]) < 1e-15) {
+      if (p[k] < lo[k] || p[k] > hi[k]) return false;
+      continue;
+    }
+    double ta = (lo[k] - p[k]) / d[k], tb = (hi[k] - p[k]) / d[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  *t_in = t0;
+  *t_out = t1;
+  return true;
+}
+
+}  // namespace
+
 void ChangeObserver::addChange(int change_index, const MapChange& change) {
-  if (change_index >= static_cast<int>(seen_at_.size())) seen_at_.resize(change_index + 1, -1);
+  if (change_index >= static_cast<int>(seen_at_.size())) {
+    seen_at_.resize(change_index + 1, -1);
+    touched_at_.resize(change_index + 1, -1);
+    peak_altered_.resize(change_index + 1, 0);
+    total_altered_.resize(change_index + 1, 0);
+  }
   pending_.erase(std::remove_if(pending_.begin(), pending_.end(),
                                 [&](const Pending& p) { return p.slot == change.slot; }),
                  pending_.end());
-  pending_.push_back({change_index, change.slot, change.area});
+  pending_.push_back({change_index, change.slot, change.added, change.area});
 }
 
 void ChangeObserver::onScan(const core::Pose2& T_world_laser, const core::Scan& scan,
                             core::TimestampUs now_us) {
   if (pending_.empty()) return;
   const double lx = T_world_laser.x_m, ly = T_world_laser.y_m;
+  const double tol = altered_tolerance_m_;
   for (std::size_t k = 0; k < pending_.size();) {
     const Pending& p = pending_[k];
+    const core::TimestampUs seen = seen_at_[p.index];
+    if (seen >= 0 && now_us > seen + window_us_) {
+      pending_.erase(pending_.begin() + static_cast<long>(k));
+      continue;
+    }
     // Cheap rejection: the slot is out of laser range.
     const double px = std::clamp(lx, p.area.x_m, p.area.x_m + p.area.w_m);
     const double py = std::clamp(ly, p.area.y_m, p.area.y_m + p.area.h_m);
-    bool seen = false;
+    int altered = 0;
+    bool touched = false;
     if (std::hypot(px - lx, py - ly) <= scan.range_max_m) {
-      for (int i = 0; i < scan.beam_count && !seen; ++i) {
+      for (int i = 0; i < scan.beam_count; ++i) {
         if (scan.flags[i] & (core::kBeamInvalid | core::kBeamDazzle)) continue;
         const double r = scan.hasReturn(i) ? scan.ranges_m[i] : scan.range_max_m;
         const double a = T_world_laser.theta_rad + scan.angle(i);
-        seen =
-            segmentHitsRect(lx, ly, lx + r * std::cos(a), ly + r * std::sin(a), p.area, margin_m_);
+        const double c = std::cos(a), s = std::sin(a);
+        if (!touched) touched = segmentHitsRect(lx, ly, lx + r * c, ly + r * s, p.area, margin_m_);
+        double t_in = 0.0, t_out = 0.0;
+        if (!rayThroughRect(lx, ly, c, s, p.area, &t_in, &t_out)) continue;
+        if (p.added) {
+          // Ends on the new container's surface, well short of where the old beam went.
+          if (scan.hasReturn(i) && std::abs(r - t_in) <= tol && t_out - r > tol) ++altered;
+        } else if (r > t_in + tol) {
+          ++altered;  // runs into the vacated slot
+        }
       }
     }
-    if (seen) {
-      seen_at_[p.index] = now_us;
-      pending_.erase(pending_.begin() + static_cast<long>(k));
-    } else {
-      ++k;
-    }
+    if (touched && touched_at_[p.index] < 0) touched_at_[p.index] = now_us;
+    peak_altered_[p.index] = std::max(peak_altered_[p.index], altered);
+    total_altered_[p.index] += altered;
+    if (seen < 0 && altered >= min_altered_beams_) seen_at_[p.index] = now_us;
+    ++k;
   }
 }
 
 int ChangeObserver::seenCount() const {
   int n = 0;
   for (core::TimestampUs t : seen_at_) n += t >= 0;
+  return n;
+}
+
+int ChangeObserver::touchedCount() const {
+  int n = 0;
+  for (core::TimestampUs t : touched_at_) n += t >= 0;
   return n;
 }
 
@@ -163,6 +231,10 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
         if (!geometry.contains(cell)) continue;
         const std::int64_t i = geometry.linear(cell);
         if (time_map.value(i) <= threshold) continue;  // not observed since the change
+        // The one-cell ring is judged only outside the other slots the fork-lift changed:
+        // their cells are scored with their own changes.
+        const bool ring = cx < lo.cx || cx > hi.cx || cy < lo.cy || cy > hi.cy;
+        if (ring && inOtherChangedSlot(changes, ch.slot, geometry, cell)) continue;
         const core::CellState m = map.state(i);
         if (m == core::CellState::kUnknown) continue;
         const auto t = static_cast<core::CellState>(truth.cells[static_cast<std::size_t>(i)]);

@@ -51,11 +51,26 @@ bool segmentHitsRect(double x0, double y0, double x1, double y1, const RectM& re
                      double margin_m);
 
 // Records when each ground-truth change was first seen by one robot's laser (for scoring a
-// robot's Δ-awareness): a change is seen when a beam ends in, or passes through, the changed
-// slot after the change and before the slot changes again.
+// robot's Δ-awareness), two ways:
+//  - touched: a beam ends in, or passes through, the changed slot (grown by margin_m);
+//  - seen: the change altered at least min_altered_beams beams of one scan by more than
+//    altered_tolerance_m. A beam is altered by a removal when it now runs at least that far into
+//    the vacated slot (the old world stopped it at the slot's surface), and by an addition when
+//    it now ends on the new container's surface at least that far short of where the ray leaves
+//    the container (the old world let it through at least that far). This is what "the laser
+//    saw the change" can mean to a sensor: a beam that merely passes the slot's margin, or grazes
+//    a corner, measures what it measured before.
+// Both are recorded after the change and before the slot changes again. How well the laser saw
+// a change is summed up over the window_s after it was seen: the most beams one scan had altered
+// and the altered beams of all scans.
 class ChangeObserver {
  public:
-  explicit ChangeObserver(double margin_m = 0.05) : margin_m_(margin_m) {}
+  explicit ChangeObserver(double margin_m = 0.05, int min_altered_beams = 3,
+                          double altered_tolerance_m = 0.15, double window_s = 60.0)
+      : margin_m_(margin_m),
+        min_altered_beams_(min_altered_beams),
+        altered_tolerance_m_(altered_tolerance_m),
+        window_us_(core::secondsToUs(window_s)) {}
   // Registers a new change (index into the forklift's log); a pending change of the same slot
   // is superseded.
   void addChange(int change_index, const MapChange& change);
@@ -66,22 +81,37 @@ class ChangeObserver {
   // Simulation time each change was first seen (µs) or -1 if never; indexed like the forklift's
   // log.
   const std::vector<core::TimestampUs>& seenAt() const { return seen_at_; }
+  // Simulation time each change was first touched by a beam, or -1.
+  const std::vector<core::TimestampUs>& touchedAt() const { return touched_at_; }
+  // Most beams of one scan the change altered, and the altered beams of all scans, until
+  // window_s after it was seen.
+  const std::vector<int>& peakAlteredBeams() const { return peak_altered_; }
+  const std::vector<int>& totalAlteredBeams() const { return total_altered_; }
   int seenCount() const;
+  int touchedCount() const;
 
  private:
   struct Pending {
     int index;
     int slot;
+    bool added;
     RectM area;
   };
   double margin_m_;
+  int min_altered_beams_;
+  double altered_tolerance_m_;
+  core::TimestampUs window_us_;
   std::vector<Pending> pending_;
   std::vector<core::TimestampUs> seen_at_;
+  std::vector<core::TimestampUs> touched_at_;
+  std::vector<int> peak_altered_;
+  std::vector<int> total_altered_;
 };
 
 // Scores the paper's end-to-end claim for one robot: a change its laser saw is in its map,
 // correctly, within a deadline of being seen. At seen + deadline, the cells of the changed
-// slot (grown by one cell) that the robot observed after the change (its time-map value is
+// slot (grown by one cell; ring cells inside another slot the fork-lift changed are left to
+// that slot's own change) that the robot observed after the change (its time-map value is
 // above exp(-(t - t_change) / C_t), i.e. a ray touched the cell since) are compared with the
 // ground truth; the change counts as mapped when at least min_agreement of at least min_cells
 // such cells agree. Cells the laser cannot see (a new container's interior) are not judged.

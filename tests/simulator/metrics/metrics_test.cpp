@@ -98,6 +98,47 @@ TEST(ChangeObserverTest, OverflowBeamsSeeThroughAndLaterChangeSupersedes) {
   EXPECT_EQ(obs.seenAt()[2], -1);
 }
 
+TEST(ChangeObserverTest, SeenNeedsBeamsTheChangeAlteredTouchedDoesNot) {
+  // A 1 m slot at x 4..5 straight ahead. Removed: beams that now run on past its near face
+  // (x = 4) by more than 0.15 m are altered; a beam ending 5 cm short of it only touches it
+  // (within the 5 cm margin), and so does a beam ending just inside.
+  MapChange removed;
+  removed.slot = 1;
+  removed.added = false;
+  removed.area = {4.0, -0.5, 1.0, 1.0};
+  ChangeObserver obs;
+  obs.addChange(0, removed);
+  obs.onScan({0, 0, 0}, fanScan(3.97), 100);  // touches the margin only
+  EXPECT_EQ(obs.touchedAt()[0], 100);
+  EXPECT_EQ(obs.seenAt()[0], -1);
+  obs.onScan({0, 0, 0}, fanScan(4.10), 200);  // inside, but by less than 0.15 m
+  EXPECT_EQ(obs.seenAt()[0], -1);
+  obs.onScan({0, 0, 0}, fanScan(4.60), 300);  // well into the vacated slot
+  EXPECT_EQ(obs.seenAt()[0], 300);
+  EXPECT_GE(obs.peakAlteredBeams()[0], 3);
+  EXPECT_EQ(obs.touchedCount(), 1);
+  EXPECT_EQ(obs.seenCount(), 1);
+
+  // Added: beams ending on its near face, well short of where they leave it, are altered; a
+  // beam that ends far behind it (it cannot: the container stops it) or misses it is not.
+  MapChange added = removed;
+  added.slot = 2;
+  added.added = true;
+  added.area = {6.0, -0.5, 1.0, 1.0};
+  obs.addChange(1, added);
+  obs.onScan({0, 0, 0}, fanScan(7.5), 400);  // past the container: not how it looks
+  EXPECT_EQ(obs.seenAt()[1], -1);
+  EXPECT_EQ(obs.touchedAt()[1], 400);
+  obs.onScan({0, 0, 0}, fanScan(6.02), 500);  // on its face
+  EXPECT_EQ(obs.seenAt()[1], 500);
+  // The window after being seen sums the altered beams; later scans no longer add.
+  const int total = obs.totalAlteredBeams()[1];
+  EXPECT_GE(total, 3);
+  obs.onScan({0, 0, 0}, fanScan(6.02), 500 + 61000000);
+  obs.onScan({0, 0, 0}, fanScan(6.02), 500 + 62000000);
+  EXPECT_EQ(obs.totalAlteredBeams()[1], total);
+}
+
 TEST(MetricsTest, MapAcceptanceAgainstGroundTruth) {
   Layout layout;
   layout.width_m = 4.0;
