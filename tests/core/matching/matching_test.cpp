@@ -985,7 +985,9 @@ TEST(PoseTrackerTest, CorridorPointInformationIsWeakAlongTheCorridor) {
     EXPECT_LT(weak, 0.01 * strong);
     EXPECT_GT(std::abs(eig.eigenvectors().col(0).x()), 0.99);  // the weak direction is x
   }
-  // Near the spur of the short corridor both directions are observed.
+  // Near the spur of the short corridor both directions are observed, the weaker at about 15 %
+  // of the stronger: a correction the default ratio (0.3) leaves to odometry on most scans,
+  // and a ratio of 0.1 keeps (see ScanSeeingTheSpur... below).
   const Corridor& s = corridor();
   const Pose2 at_spur{19.0, 2.1, 0.0};
   const auto eig =
@@ -993,12 +995,13 @@ TEST(PoseTrackerTest, CorridorPointInformationIsWeakAlongTheCorridor) {
   ASSERT_EQ(eig.info(), Eigen::Success);
   std::printf("at the spur: information %.4g weakest, %.4g strongest\n", eig.eigenvalues()(0),
               eig.eigenvalues()(1));
-  EXPECT_GE(eig.eigenvalues()(0), PoseTrackerOptions().degeneracy_ratio * eig.eigenvalues()(1));
+  EXPECT_GE(eig.eigenvalues()(0), 0.1 * eig.eigenvalues()(1));
+  EXPECT_LT(eig.eigenvalues()(0), PoseTrackerOptions().degeneracy_ratio * eig.eigenvalues()(1));
 }
 
 TEST(PoseTrackerTest, DegenerateCorridorKeepsTheAlongTrackPredictionAndCorrectsCrossTrack) {
   const PoseTrackerOptions o;
-  ASSERT_EQ(o.degeneracy_ratio, 0.1);  // the documented default
+  ASSERT_EQ(o.degeneracy_ratio, 0.3);  // the documented default
   constexpr int kScans = 20;
   const DegeneracyRun along = runLongCorridor(o, Pose2{0.10, 0.0, 0.0}, kScans);
   const DegeneracyRun across = runLongCorridor(o, Pose2{0.0, 0.10, 0.0}, kScans);
@@ -1054,7 +1057,10 @@ TEST(PoseTrackerTest, ScanSeeingTheSpurIsNotDegenerateAndCorrectsAlongTrack) {
   const Corridor& c = corridor();
   const Pose2 truth{19.0, 2.1, 0.0};
   const Scan scan = castScan(c.map, truth, kShortRangeM);  // the spur at x = 20 ahead
-  PoseTracker tracker{PoseTrackerOptions()};
+  // A ratio under the spur's share of the information (about 15 %): every scan corrects x.
+  PoseTrackerOptions o;
+  o.degeneracy_ratio = 0.1;
+  PoseTracker tracker{o};
   tracker.initialize(Pose2{18.9, 2.1, 0.0}, Pose2{});  // 0.10 m short along the corridor
   double first_error = 0.0;
   for (int i = 0; i < 30; ++i) {
@@ -1069,6 +1075,28 @@ TEST(PoseTrackerTest, ScanSeeingTheSpurIsNotDegenerateAndCorrectsAlongTrack) {
   EXPECT_EQ(tracker.state(), TrackingState::kTracking);
   EXPECT_GT(first_error, -0.10 + 0.001);  // the first scan already moves x toward the truth
   EXPECT_LT(std::abs(error.x_m), 0.03);
+  EXPECT_LT(std::abs(error.y_m), 0.02);
+}
+
+TEST(PoseTrackerTest, DefaultRatioStillCorrectsAlongTrackAtTheSpurButMoreSlowly) {
+  // With the default 0.3 the spur's scans are degenerate while the estimate is far off and
+  // correct x once the spur's share of the information grows near the truth: the offset
+  // shrinks, more slowly than with 0.1. (End to end, the higher ratio keeps a moved
+  // container's faces from dragging the pose along corridors: see docs/architecture.md.)
+  const Corridor& c = corridor();
+  const Pose2 truth{19.0, 2.1, 0.0};
+  const Scan scan = castScan(c.map, truth, kShortRangeM);
+  PoseTracker tracker{PoseTrackerOptions()};
+  tracker.initialize(Pose2{18.9, 2.1, 0.0}, Pose2{});
+  for (int i = 0; i < 30; ++i) tracker.onScan(&c.field, scan, Pose2{}, &c.map);
+  const Pose2 error = truth.between(tracker.estimate().T_map_robot);
+  std::printf(
+      "at the spur, default ratio: along-track error %.4f m after 30 scans, %d degenerate\n",
+      error.x_m, tracker.degenerateScans());
+  EXPECT_GT(tracker.degenerateScans(), 0);
+  EXPECT_LT(tracker.degenerateScans(), 30);
+  EXPECT_EQ(tracker.state(), TrackingState::kTracking);
+  EXPECT_LT(std::abs(error.x_m), 0.05);  // from 0.10
   EXPECT_LT(std::abs(error.y_m), 0.02);
 }
 
