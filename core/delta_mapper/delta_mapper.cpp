@@ -33,6 +33,9 @@ Status DeltaMapperOptions::validate() const {
   if (!std::isfinite(max_odometry_age_s) || max_odometry_age_s <= 0.0) {
     return invalidArgument("delta_mapper.max_odometry_age_s must be > 0");
   }
+  if (lead_in_scans < 0 || lead_in_scans > 100) {
+    return invalidArgument("delta_mapper.lead_in_scans must be in [0, 100]");
+  }
   return Status::ok();
 }
 
@@ -56,9 +59,10 @@ DeltaMapper::DeltaMapper(const DeltaMapperOptions& options, const OccupancyGrid&
                 }()),
       field_(initial_map.geometry(), options.likelihood),
       tracker_(options.tracker),
-      detector_(options.change),
+      detector_(options.change, initial_map.geometry()),
       store_(options.store),
-      dirty_tiles_(initial_map.geometry(), options.tile_size_cells) {
+      dirty_tiles_(initial_map.geometry(), options.tile_size_cells),
+      lead_in_(static_cast<std::size_t>(options.lead_in_scans)) {
   map_.mutableData() = initial_map.data();
 }
 
@@ -129,6 +133,7 @@ ScanOutcome DeltaMapper::onScan(const Scan& scan) {
   if (estimate.state != TrackingState::kTracking) {
     // The paper's Δ-awareness assumes a well-localised robot: a lost robot does not Δ-map.
     ++counters_.lost_scans;
+    lead_in_count_ = 0;  // scans of a lost robot are no lead-in
     out.changing = detector_.changing();
     out.change_average = detector_.average();
     return out;
@@ -138,9 +143,21 @@ ScanOutcome DeltaMapper::onScan(const Scan& scan) {
   out.change_average = detector_.average();
   if (!options_.delta_mapping_enabled) return out;
 
+  const bool turned_on = changing && !was_changing_;
+  was_changing_ = changing;
+  if (!changing && !lead_in_.empty()) {
+    StoredScan& e = lead_in_[static_cast<std::size_t>(lead_in_next_)];
+    e.T_map_robot = estimate.T_map_robot;
+    e.T_odom_robot = T_odom_robot;
+    e.scan = scan;
+    e.verdicts = detector_.beamVerdicts();
+    lead_in_next_ = (lead_in_next_ + 1) % static_cast<int>(lead_in_.size());
+    lead_in_count_ = std::min(lead_in_count_ + 1, static_cast<int>(lead_in_.size()));
+  }
   if (changing) {
     if (phase_ == DeltaMapperPhase::kTracking) phase_ = DeltaMapperPhase::kCollecting;
     if (phase_ == DeltaMapperPhase::kCollecting || phase_ == DeltaMapperPhase::kJobRunning) {
+      if (turned_on) storeLeadIn();
       // While a job runs, the (now empty) store already collects the next episode.
       if (store_.offer(estimate.T_map_robot, T_odom_robot, scan, &detector_.beamVerdicts())) {
         out.stored = true;
@@ -152,6 +169,16 @@ ScanOutcome DeltaMapper::onScan(const Scan& scan) {
   }
   out.job_ready = phase_ == DeltaMapperPhase::kJobReady;
   return out;
+}
+
+void DeltaMapper::storeLeadIn() {
+  const int n = static_cast<int>(lead_in_.size());
+  for (int k = 0; k < lead_in_count_; ++k) {
+    const StoredScan& e =
+        lead_in_[static_cast<std::size_t>((lead_in_next_ - lead_in_count_ + k + n) % n)];
+    if (store_.offer(e.T_map_robot, e.T_odom_robot, e.scan, &e.verdicts)) ++counters_.stored_scans;
+  }
+  lead_in_count_ = 0;
 }
 
 std::unique_ptr<LocalDeltaMappingJob> DeltaMapper::createJob() const {

@@ -35,6 +35,10 @@ struct DeltaMapperOptions {
   bool accept_peer_maps = true;
   // Odometry older than this relative to a scan is too stale to predict from.
   double max_odometry_age_s = 0.5;
+  // Beyond the paper: the last lead_in_scans tracked scans before Δ-awareness turns on are
+  // kept and stored first when it does: the scans that built the evidence (a glimpse counts
+  // only after several scans) belong to the episode. 0 disables.
+  int lead_in_scans = 5;
   Status validate() const;
 };
 
@@ -114,6 +118,7 @@ class DeltaMapper {
   DirtyTiles& mutableDirtyTiles() { return dirty_tiles_; }
   const TrackingEstimate& estimate() const { return tracker_.estimate(); }
   const ChangeDetector& changeDetector() const { return detector_; }
+  const PoseTracker& tracker() const { return tracker_; }
   const ScanStore& store() const { return store_; }
   const DeltaMapperCounters& counters() const { return counters_; }
   const DeltaMapperOptions& options() const { return options_; }
@@ -141,6 +146,13 @@ class DeltaMapper {
   TimestampUs last_scan_stamp_us_ = 0;
   bool have_scan_ = false;
   bool initialized_ = false;
+  // Ring of the last tracked scans while Δ-awareness was off (see lead_in_scans).
+  std::vector<StoredScan> lead_in_;
+  int lead_in_count_ = 0;
+  int lead_in_next_ = 0;
+  bool was_changing_ = false;
+  // Stores the lead-in ring, oldest first, and empties it.
+  void storeLeadIn();
 };
 
 }  // namespace deltamap::core

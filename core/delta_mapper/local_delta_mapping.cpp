@@ -105,6 +105,9 @@ Status LocalDeltaMappingOptions::validate() const {
   if (!(max_changed_structure_fraction >= 0.0 && max_changed_structure_fraction <= 1.0)) {
     return invalidArgument("local_delta_mapping.max_changed_structure_fraction must be in [0, 1]");
   }
+  if (!(min_removal_depth_m >= 0.0 && min_removal_depth_m <= 5.0)) {
+    return invalidArgument("local_delta_mapping.min_removal_depth_m must be in [0, 5]");
+  }
   if (surface_tolerance_cells < 0 || surface_tolerance_cells > 5) {
     return invalidArgument("local_delta_mapping.surface_tolerance_cells must be in [0, 5]");
   }
@@ -169,6 +172,7 @@ Status LocalDeltaMappingJob::run() {
   aligned_.clear();
   suppressed_cells_ = 0;
   unsupported_cells_ = 0;
+  shallow_beams_ = 0;
   changed_structure_fraction_ = -1.0;
   if (count_ < options_.min_scans) {
     reason_ = "too few stored scans (" + std::to_string(count_) + ")";
@@ -310,9 +314,23 @@ bool LocalDeltaMappingJob::snapshotOccupied(int cx, int cy) const {
              static_cast<std::uint8_t>(CellState::kOccupied);
 }
 
+bool LocalDeltaMappingJob::snapshotFree(int cx, int cy) const {
+  const CellIndex full{cx + crop_x0_, cy + crop_y0_};
+  return geometry_.contains(full) &&
+         snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] ==
+             static_cast<std::uint8_t>(CellState::kFree);
+}
+
 void LocalDeltaMappingJob::computeChangeSupport() {
+  shallow_beams_ = 0;
   if (options_.change_support_radius_m <= 0.0) return;
   const GridGeometry& g = delta_.geometry;
+  const auto kFreeState = static_cast<std::uint8_t>(CellState::kFree);
+  const int depth_cells =
+      options_.min_removal_depth_m <= 0.0
+          ? 0
+          : std::max(1,
+                     static_cast<int>(std::lround(options_.min_removal_depth_m / g.resolution())));
   support_.assign(static_cast<std::size_t>(g.cellCount()), 0);
   removal_.assign(static_cast<std::size_t>(g.cellCount()), 0);
   auto mark = [&](std::vector<std::uint8_t>* mask, int cx, int cy) {
@@ -334,14 +352,31 @@ void LocalDeltaMappingJob::computeChangeSupport() {
         const CellIndex c = g.worldToCell(ex, ey);
         mark(&support_, c.cx, c.cy);  // a new surface
       }
-      // Map surfaces the beam passed through: something left there.
+      // Map surfaces the beam passed through: something left there. Unless it ran deep into
+      // the map's structure, or through it into free space beyond, it is a shallow overshoot
+      // (a pose error) and supports no removal (see min_removal_depth_m).
+      path_count_ = 0;
+      bool entered = false, deep = depth_cells == 0;
+      int free_after = 0;
       traverseRay(g, laser.x_m, laser.y_m, ex, ey, [&](int cx, int cy) {
         if (snapshotOccupied(cx, cy)) {
-          mark(&support_, cx, cy);
-          mark(&removal_, cx, cy);
+          entered = true;
+          if (path_count_ < static_cast<int>(path_.size())) path_[path_count_++] = {cx, cy};
+          if (!deep) deep = farInSnapshot(cx, cy, depth_cells, kFreeState);
+        } else if (entered && snapshotFree(cx, cy)) {
+          ++free_after;
         }
         return true;
       });
+      // The return cell itself (and the one before it) may be the far surface.
+      if (!deep && free_after < depth_cells + 2) {
+        ++shallow_beams_;
+        continue;
+      }
+      for (int k = 0; k < path_count_; ++k) {
+        mark(&support_, path_[k].cx, path_[k].cy);
+        mark(&removal_, path_[k].cx, path_[k].cy);
+      }
     }
   }
   const double res = g.resolution();
@@ -375,6 +410,20 @@ void LocalDeltaMappingJob::applyChangeSupport() {
       }
     }
   }
+}
+
+bool LocalDeltaMappingJob::farInSnapshot(int cx, int cy, int r, std::uint8_t other) const {
+  const int fx = cx + crop_x0_, fy = cy + crop_y0_;
+  for (int dy = -r; dy <= r; ++dy) {
+    for (int dx = -r; dx <= r; ++dx) {
+      const CellIndex n{fx + dx, fy + dy};
+      if (geometry_.contains(n) &&
+          snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(n))] == other) {
+        return false;
+      }
+    }
+  }
+  return true;
 }
 
 Status LocalDeltaMappingJob::mergeInto(OccupancyGrid* map, TimeMap* time_map,

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -205,6 +206,48 @@ TEST_F(DeltaMapperTest, AddedContainerIsDetectedMappedAndDispatched) {
             0.9);
 }
 
+TEST_F(DeltaMapperTest, LeadInScansAreStoredWhenAwarenessTurnsOn) {
+  // The same drive past a new container with and without the lead-in ring: when Δ-awareness
+  // turns on, the scans just before are stored with the one that turned it on.
+  std::vector<int> stored_at_onset;
+  for (const int lead_in : {0, 5}) {
+    World world;
+    const OccupancyGrid m0 = world.grid();
+    DeltaMapperOptions o = testOptions();
+    o.lead_in_scans = lead_in;
+    auto created = DeltaMapper::create(o, m0);
+    ASSERT_TRUE(created.isOk());
+    DeltaMapper& mapper = **created;
+    TimestampUs stamp = 1000000;
+    Odometry o0;
+    o0.stamp_us = stamp;
+    o0.pose = {1.0, 10.0, 0.0};  // the container is out of range (8.4 m) at the start
+    mapper.initialize({1.0, 10.0, 0.0}, o0);
+    world.fill(9.4, 11.0, 10.6, 12.2, true);
+    std::mt19937 rng(21);
+    int onset = -1;
+    for (int k = 0; k < 200 && onset < 0; ++k) {
+      const Pose2 truth{1.0 + 0.05 * k, 10.0, 0.0};
+      Odometry odom;
+      odom.stamp_us = stamp;
+      odom.pose = truth;
+      mapper.onOdometry(odom);
+      const ScanOutcome out = mapper.onScan(world.scan(truth, stamp, &rng));
+      if (out.changing) onset = mapper.store().size();
+      stamp += 100000;
+    }
+    ASSERT_GE(onset, 1) << "lead-in " << lead_in;
+    stored_at_onset.push_back(onset);
+  }
+  EXPECT_EQ(stored_at_onset[0], 1);
+  // Five scans 5 cm apart before the onset: the store's 10 cm motion gate keeps every second.
+  EXPECT_GE(stored_at_onset[1], 3);
+  EXPECT_LE(stored_at_onset[1], 4);
+  DeltaMapperOptions bad = testOptions();
+  bad.lead_in_scans = -1;
+  EXPECT_FALSE(bad.validate().isOk());
+}
+
 TEST_F(DeltaMapperTest, PerScanPathAllocatesNothing) {
   World world;
   const OccupancyGrid m0 = world.grid();
@@ -375,9 +418,10 @@ TEST(LocalDeltaMappingJobTest, EpisodeStoredAtShiftedPosesIsRefusedAsAPoseError)
         shift.x_m, shift.y_m, episode.disagreeing_beams, episode.compared_beams,
         exact.disagreeing_beams, episode.scans_with_verdicts, episode.store.size(),
         job->changedStructureFraction(), job->reason().c_str());
-    // The walls disagree in every scan, far more beams than the moved box alone explains.
+    // The walls disagree in every scan, more beams than the moved box alone explains (at the
+    // true poses the box's beams count in full: runs, unambiguous and persistent evidence).
     ASSERT_EQ(episode.scans_with_verdicts, episode.store.size());
-    ASSERT_GT(episode.disagreeing_beams, exact.disagreeing_beams * 3 / 2);
+    ASSERT_GT(episode.disagreeing_beams, exact.disagreeing_beams * 4 / 3);
     EXPECT_FALSE(job->accepted());
     EXPECT_EQ(job->reason().rfind("refused:", 0), 0u) << job->reason();
     EXPECT_NE(job->reason().find("pose error"), std::string::npos) << job->reason();
@@ -402,6 +446,42 @@ TEST(LocalDeltaMappingJobTest, EpisodeStoredAtShiftedPosesIsRefusedAsAPoseError)
     EXPECT_EQ(lenient.changedStructureFraction(), job->changedStructureFraction());
     EXPECT_EQ(lenient.reason().find("refused:"), std::string::npos) << lenient.reason();
   }
+}
+
+TEST(LocalDeltaMappingJobTest, ShallowOvershootSupportsNoRemovalButARemovedBlockDoes) {
+  // A 2 m x 2 m block at (8..10, 12..14) in the map. Beams straight up from x = 9 that the
+  // detector called "longer" support a removal only when they ran deep into the block.
+  World hall;
+  hall.fill(8.0, 12.0, 10.0, 14.0, true);
+  const OccupancyGrid map = hall.grid();
+  World without;  // the world after the block left
+  std::mt19937 rng(9);
+  auto supportOf = [&](const World& world, const Pose2& truth, const Pose2& recorded,
+                       double min_depth_m) {
+    ScanStore store{ScanStoreOptions()};
+    std::array<std::uint8_t, kMaxBeams> verdicts{};
+    for (int b = 150; b <= 210; b += 2) verdicts[b] = 2;  // ±15° around straight up
+    for (int k = 0; k < 3; ++k) {
+      const Pose2 step{0.0, 0.0, 0.1 * k};  // turn a little so the store keeps each scan
+      const Scan scan = world.scan(truth.compose(step), 1000000 + 100000 * k, &rng);
+      EXPECT_TRUE(store.offer(recorded.compose(step), truth.compose(step), scan, &verdicts));
+    }
+    DeltaMapperOptions o = testOptions();
+    o.local.min_removal_depth_m = min_depth_m;
+    o.local.max_changed_structure_fraction = 1.0;
+    LocalDeltaMappingJob job(map.geometry(), o.grid, o.local, o.store.capacity, Pose2{});
+    EXPECT_TRUE(job.load(store, map).isOk());
+    EXPECT_TRUE(job.run().isOk());
+    return job.shallowBeams();
+  };
+  const Pose2 truth{9.0, 10.0, M_PI / 2};
+  // The tracker 0.2 m off toward the block: the measured ranges put the returns 0.2 m inside it.
+  const Pose2 off{9.0, 10.2, M_PI / 2};
+  const std::int64_t shallow = supportOf(hall, truth, off, 0.25);
+  EXPECT_GT(shallow, 60);                          // most of the 3 x 31 flagged beams
+  EXPECT_EQ(supportOf(hall, truth, off, 0.0), 0);  // the test disabled
+  // The block really left: the beams run 2 m through it, deep inside.
+  EXPECT_EQ(supportOf(without, truth, truth, 0.25), 0);
 }
 
 TEST(LocalDeltaMappingJobTest, MaxChangedStructureFractionOptionValidates) {
