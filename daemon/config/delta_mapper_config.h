@@ -42,6 +42,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("consistency_abs_m", &o->tracker.consistency_abs_m, 0.0, 10.0);
     s.value("consistency_rel", &o->tracker.consistency_rel, 0.0, 1.0);
     s.value("min_consistent_fraction", &o->tracker.min_consistent_fraction, 0.0, 1.0);
+    s.value("degeneracy_ratio", &o->tracker.degeneracy_ratio, 0.0, 0.99);
     s.value("occupied_space_weight", &o->tracker.matcher.occupied_space_weight, 0.0, 1e6);
     s.value("translation_weight", &o->tracker.matcher.translation_weight, 0.0, 1e6);
     s.value("rotation_weight", &o->tracker.matcher.rotation_weight, 0.0, 1e6);
@@ -58,6 +59,16 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("q_off", &o->change.q_off, 0.0, 1.0);
     s.value("min_compared_beams", &o->change.min_compared_beams, 1, 401);
     s.value("max_incidence_rad", &o->change.max_incidence_rad, 0.01, 1.57);
+    s.value("unambiguous_margin_m", &o->change.unambiguous_margin_m, 0.0, 10.0);
+    s.value("removal_depth_m", &o->change.removal_depth_m, 0.0, 2.0);
+    s.value("addition_clearance_m", &o->change.addition_clearance_m, 0.0, 2.0);
+    s.value("max_removal_walk_m", &o->change.max_removal_walk_m, 0.0, 20.0);
+    s.value("min_unambiguous_run_beams", &o->change.min_unambiguous_run_beams, 1, 401);
+    s.value("strong_scans_on", &o->change.strong_scans_on, 0, 32);
+    s.value("strong_window", &o->change.strong_window, 1, 32);
+    s.value("persistence_cell_m", &o->change.persistence_cell_m, 0.01, 5.0);
+    s.value("persistence_time_s", &o->change.persistence_time_s, 0.001, 600.0);
+    s.value("persistence_min_votes", &o->change.persistence_min_votes, 0.0, 1000.0);
   });
   v.section("scan_store", [&](auto& s) {
     s.value("capacity", &o->store.capacity, 4, 100000);
@@ -73,6 +84,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("change_support_radius_m", &o->local.change_support_radius_m, 0.0, 10.0);
     s.value("removal_support_radius_m", &o->local.removal_support_radius_m, 0.0, 10.0);
     s.value("max_changed_structure_fraction", &o->local.max_changed_structure_fraction, 0.0, 1.0);
+    s.value("min_removal_depth_m", &o->local.min_removal_depth_m, 0.0, 5.0);
     s.value("min_acceptance", &o->local.aligner.min_acceptance, 0.0, 1.0);
     s.value("min_overlap_cells", &o->local.aligner.min_overlap_cells, 0, 1e12);
     s.value("graph_anchor_sigma_m", &o->local.graph.anchor_sigma_m, 1e-6, 100.0);
@@ -86,6 +98,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
   v.value("delta_mapping_enabled", &o->delta_mapping_enabled);
   v.value("accept_peer_maps", &o->accept_peer_maps);
   v.value("max_odometry_age_s", &o->max_odometry_age_s, 1e-3, 100.0);
+  v.value("lead_in_scans", &o->lead_in_scans, 0, 100);
 }
 
 // Reads a "mapping:" YAML section over the defaults; errors name the key path. Also validates.
