@@ -233,7 +233,10 @@ void ChangeMapScorer::check(core::TimestampUs now_us, const std::vector<core::Ti
         if (time_map.value(i) <= threshold) continue;  // not observed since the change
         // The one-cell ring is judged only outside the other slots the fork-lift changed:
         // their cells are scored with their own changes.
-        const bool ring = cx < lo.cx || cx > hi.cx || cy < lo.cy || cy > hi.cy;
+        double x, y;
+        geometry.cellCenter(cell, &x, &y);
+        const bool ring = x < ch.area.x_m || x > ch.area.x_m + ch.area.w_m || y < ch.area.y_m ||
+                          y > ch.area.y_m + ch.area.h_m;
         if (ring && inOtherChangedSlot(changes, ch.slot, geometry, cell)) continue;
         const core::CellState m = map.state(i);
         if (m == core::CellState::kUnknown) continue;

@@ -232,6 +232,37 @@ TEST(ChangeMapScorerTest, MappedWhenObservedCellsAgreeAndUnobservedAreNotJudged)
   EXPECT_FALSE(blind.scores()[0].mapped);
 }
 
+TEST(ChangeMapScorerTest, RingCellsOfAnotherChangedSlotAreLeftToThatSlot) {
+  // Slot 1 (4..5 m) was added and mapped correctly. Its neighbour, slot 2 (5..6 m), also
+  // changed: the map still shows the first column of slot 2 occupied where it is free now.
+  ScorerWorld w;
+  w.change.slot = 1;
+  w.time_map.step(100.0);
+  w.paint(&w.truth, &w.map, true, true);
+  for (int cy = 80; cy < 100; ++cy) {
+    w.map.setLogOdds(w.g.linear({100, cy}), w.map.options().clamp_max);
+    w.time_map.touch(w.g.linear({100, cy}));
+  }
+  MapChange neighbour = w.change;
+  neighbour.slot = 2;
+  neighbour.added = false;
+  neighbour.area = {5.0, 4.0, 1.0, 1.0};
+  w.time_map.step(65.0);
+  const std::vector<core::TimestampUs> seen = {core::secondsToUs(105), -1};
+  // Without the neighbour's change in the log, its column is judged as slot 1's ring.
+  ChangeMapScorer alone(60.0, w.time_map.options().forgetting_time_s);
+  alone.check(core::secondsToUs(170), seen, {w.change}, w.g, w.truth, w.map, w.time_map);
+  ASSERT_EQ(alone.scores().size(), 1u);
+  EXPECT_EQ(alone.scores()[0].disagree_strict, 20);
+  // With it, that column is slot 2's to score.
+  ChangeMapScorer both(60.0, w.time_map.options().forgetting_time_s);
+  both.check(core::secondsToUs(170), seen, {w.change, neighbour}, w.g, w.truth, w.map, w.time_map);
+  ASSERT_EQ(both.scores().size(), 1u);
+  EXPECT_EQ(both.scores()[0].disagree_strict, 0);
+  EXPECT_EQ(both.scores()[0].agree_strict, alone.scores()[0].agree_strict);
+  EXPECT_TRUE(both.scores()[0].mapped_strict);
+}
+
 TEST(ChangeMapScorerTest, SurfaceOneCellOffAgreesWithTheToleranceOnly) {
   ScorerWorld w;
   w.time_map.step(100.0);
