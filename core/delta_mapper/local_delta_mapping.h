@@ -68,7 +68,11 @@ struct LocalDeltaMappingOptions {
   // distance of a map-occupied cell that a disagreeing beam passed through. A removed
   // container's volume is crossed by those beams; its static neighbours are only grazed, by
   // rays that a few cm of pose error push into their corners. 0 uses change_support_radius_m.
-  double removal_support_radius_m = 0.10;
+  // Only beams that ran deep or through support removals (min_removal_depth_m), so 0.20 m is
+  // safe: it covers the cells between the compared beams of a glimpse (seen changes mapped in
+  // the single-robot 2 h runs, seeds 106-108 held out from tuning: 89.3 % at 0.10 m, 91.4 %
+  // at 0.20 m; false changes with the 1-cell tolerance stayed <= 0.23 %).
+  double removal_support_radius_m = 0.20;
   // Refuse the episode when more than this fraction of the Δ-map's occupied cells lie in
   // supported change: a moved container changes a small part of what the laser sees, a pose
   // error shifts all of it (and the static part left to align on would be too little to tell).
