@@ -172,6 +172,30 @@ std::uint8_t ChangeDetector::unambiguousVerdict(const OccupancyGrid& map,
   return 0;
 }
 
+template <typename Fn>
+void ChangeDetector::forEachRun(const std::array<std::uint8_t, kMaxBeams>& marks, int beam_count,
+                                int stride, Fn&& fn) {
+  int i = 0;
+  while (i < beam_count) {
+    if (marks[static_cast<std::size_t>(i)] == 0) {
+      i += stride;
+      continue;
+    }
+    int j = i;
+    while (j < beam_count && marks[static_cast<std::size_t>(j)] != 0) j += stride;
+    fn(i, j);
+    i = j;
+  }
+}
+
+void ChangeDetector::count(int beam, std::uint8_t verdict) {
+  verdicts_[static_cast<std::size_t>(beam)] = verdict;
+  if (verdict == 1)
+    ++last_.shorter;
+  else
+    ++last_.longer;
+}
+
 bool ChangeDetector::update(const OccupancyGrid& map, const Pose2& T_world_laser,
                             const Scan& scan) {
   verdicts_.fill(0);
@@ -253,64 +277,32 @@ bool ChangeDetector::update(const OccupancyGrid& map, const Pose2& T_world_laser
     }
   }
   // Keep only runs of adjacent disagreeing beams (either kind) of at least min_run_beams.
-  int i = 0;
-  while (i < scan.beam_count) {
-    if (raw_[i] == 0) {
-      i += stride;
-      continue;
-    }
-    int j = i;
-    while (j < scan.beam_count && raw_[j] != 0) j += stride;
-    if ((j - i) / stride >= options_.min_run_beams) {
-      for (int k = i; k < j; k += stride) {
-        verdicts_[k] = raw_[k];
-        if (raw_[k] == 1)
-          ++last_.shorter;
-        else
-          ++last_.longer;
-      }
-    } else {
-      for (int k = i; k < j; k += stride) {
-        // Outside a run, but its place has kept disagreeing: a glimpse, not noise.
-        if (persistence_ && vote_cell_[k] >= 0 &&
-            votesAround(vote_cell_[k], scan.stamp_us) >= options_.persistence_min_votes) {
-          verdicts_[k] = raw_[k];
-          ++last_.persistent;
-          if (raw_[k] == 1)
-            ++last_.shorter;
-          else
-            ++last_.longer;
-        } else {
-          ++last_.isolated;
-        }
+  forEachRun(raw_, scan.beam_count, stride, [&](int i, int j) {
+    const bool run = (j - i) / stride >= options_.min_run_beams;
+    for (int k = i; k < j; k += stride) {
+      // Outside a run, a beam whose place has kept disagreeing is a glimpse, not noise.
+      const bool persistent =
+          !run && persistence_ && vote_cell_[k] >= 0 &&
+          votesAround(vote_cell_[k], scan.stamp_us) >= options_.persistence_min_votes;
+      if (run || persistent) {
+        count(k, raw_[k]);
+        if (persistent) ++last_.persistent;
+      } else {
+        ++last_.isolated;
       }
     }
-    i = j;
-  }
+  });
   // Runs of unambiguous beams count whatever the ordinary tests said (grazing, edges, runs).
-  i = 0;
-  while (i < scan.beam_count) {
-    if (unambiguous_[i] == 0) {
-      i += stride;
-      continue;
+  forEachRun(unambiguous_, scan.beam_count, stride, [&](int i, int j) {
+    if ((j - i) / stride < options_.min_unambiguous_run_beams) return;
+    for (int k = i; k < j; k += stride) {
+      ++last_.unambiguous;
+      if (verdicts_[k] != 0) continue;  // already counted
+      if (!compared_[k]) ++last_.compared;
+      if (raw_[k] != 0) --last_.isolated;
+      count(k, unambiguous_[k]);
     }
-    int j = i;
-    while (j < scan.beam_count && unambiguous_[j] != 0) j += stride;
-    if ((j - i) / stride >= options_.min_unambiguous_run_beams) {
-      for (int k = i; k < j; k += stride) {
-        ++last_.unambiguous;
-        if (verdicts_[k] != 0) continue;  // already counted
-        if (!compared_[k]) ++last_.compared;
-        if (raw_[k] != 0) --last_.isolated;
-        verdicts_[k] = unambiguous_[k];
-        if (unambiguous_[k] == 1)
-          ++last_.shorter;
-        else
-          ++last_.longer;
-      }
-    }
-    i = j;
-  }
+  });
   strong_history_ = (strong_history_ << 1) | (last_.unambiguous + last_.persistent > 0 ? 1u : 0u);
   const std::uint32_t window_mask =
       options_.strong_window >= 32 ? 0xffffffffu : ((1u << options_.strong_window) - 1u);

@@ -96,8 +96,6 @@ class ChangeDetector {
   void reset();
 
   bool changing() const { return changing_; }
-  // True when the last scan had a run of unambiguous beams.
-  bool lastScanStrong() const { return last_.unambiguous + last_.persistent > 0; }
   double average() const { return average_; }
   const ScanDiscrepancy& lastDiscrepancy() const { return last_; }
   // Per beam of the last scan: 0 agrees or not compared, 1 counted shorter, 2 counted longer.
@@ -105,6 +103,13 @@ class ChangeDetector {
   const ChangeDetectorOptions& options() const { return options_; }
 
  private:
+  // Calls fn(i, j) for every run [i, j) of consecutive compared beams (step stride) with a
+  // non-zero mark.
+  template <typename Fn>
+  static void forEachRun(const std::array<std::uint8_t, kMaxBeams>& marks, int beam_count,
+                         int stride, Fn&& fn);
+  // Counts beam as disagreeing with `verdict` (1 shorter, 2 longer).
+  void count(int beam, std::uint8_t verdict);
   // The pose-robust test for beam i (0 none, 1 shorter, 2 longer).
   std::uint8_t unambiguousVerdict(const OccupancyGrid& map, const Pose2& T_world_laser,
                                   const Scan& scan, int i) const;

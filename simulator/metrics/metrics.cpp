@@ -88,12 +88,14 @@ core::Result<core::AcceptanceResult> mapAcceptance(const core::OccupancyGrid& ma
   return core::acceptanceIndex(*scratch, truth);
 }
 
-bool segmentHitsRect(double x0, double y0, double x1, double y1, const RectM& r, double margin_m) {
-  const double xmin = r.x_m - margin_m, xmax = r.x_m + r.w_m + margin_m;
-  const double ymin = r.y_m - margin_m, ymax = r.y_m + r.h_m + margin_m;
-  double t0 = 0.0, t1 = 1.0;
-  const double d[2] = {x1 - x0, y1 - y0};
-  const double p[2] = {x0, y0};
+namespace {
+
+// Liang–Barsky clipping of p + t d, t in [t0, t1], to the rectangle [xmin, xmax] × [ymin, ymax]:
+// false when it misses, else the clipped [t0, t1].
+bool clipToRect(double px, double py, double dx, double dy, double xmin, double ymin, double xmax,
+                double ymax, double* t0, double* t1) {
+  const double d[2] = {dx, dy};
+  const double p[2] = {px, py};
   const double lo[2] = {xmin, ymin}, hi[2] = {xmax, ymax};
   for (int a = 0; a < 2; ++a) {
     if (std::abs(d[a]) < 1e-15) {
@@ -102,40 +104,29 @@ bool segmentHitsRect(double x0, double y0, double x1, double y1, const RectM& r,
     }
     double ta = (lo[a] - p[a]) / d[a], tb = (hi[a] - p[a]) / d[a];
     if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
+    *t0 = std::max(*t0, ta);
+    *t1 = std::min(*t1, tb);
+    if (*t0 > *t1) return false;
   }
   return true;
 }
 
-namespace {
-
-// Distances along the ray (x, y) + t (cos a, sin a), t >= 0, where it enters and leaves the
-// rectangle; false when it misses.
+// Distances along the ray (x, y) + t (c, s), t >= 0, (c, s) a unit vector, where it enters and
+// leaves the rectangle; false when it misses.
 bool rayThroughRect(double x, double y, double c, double s, const RectM& r, double* t_in,
                     double* t_out) {
-  double t0 = 0.0, t1 = 1e9;
-  const double d[2] = {c, s};
-  const double p[2] = {x, y};
-  const double lo[2] = {r.x_m, r.y_m}, hi[2] = {r.x_m + r.w_m, r.y_m + r.h_m};
-  for (int k = 0; k < 2; ++k) {
-    if (std::abs(d[k]) < 1e-15) {
-      if (p[k] < lo[k] || p[k] > hi[k]) return false;
-      continue;
-    }
-    double ta = (lo[k] - p[k]) / d[k], tb = (hi[k] - p[k]) / d[k];
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
-  }
-  *t_in = t0;
-  *t_out = t1;
-  return true;
+  *t_in = 0.0;
+  *t_out = 1e9;
+  return clipToRect(x, y, c, s, r.x_m, r.y_m, r.x_m + r.w_m, r.y_m + r.h_m, t_in, t_out);
 }
 
 }  // namespace
+
+bool segmentHitsRect(double x0, double y0, double x1, double y1, const RectM& r, double margin_m) {
+  double t0 = 0.0, t1 = 1.0;
+  return clipToRect(x0, y0, x1 - x0, y1 - y0, r.x_m - margin_m, r.y_m - margin_m,
+                    r.x_m + r.w_m + margin_m, r.y_m + r.h_m + margin_m, &t0, &t1);
+}
 
 void ChangeObserver::addChange(int change_index, const MapChange& change) {
   if (change_index >= static_cast<int>(seen_at_.size())) {
