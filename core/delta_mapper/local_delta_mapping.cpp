@@ -307,18 +307,19 @@ void growMask(int width, int height, int r, std::vector<std::uint8_t>* mask,
 
 }  // namespace
 
-bool LocalDeltaMappingJob::snapshotOccupied(int cx, int cy) const {
+CellState LocalDeltaMappingJob::snapshotState(int cx, int cy) const {
   const CellIndex full{cx + crop_x0_, cy + crop_y0_};
-  return geometry_.contains(full) &&
-         snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] ==
-             static_cast<std::uint8_t>(CellState::kOccupied);
+  if (!geometry_.contains(full)) return CellState::kUnknown;
+  return static_cast<CellState>(
+      snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))]);
+}
+
+bool LocalDeltaMappingJob::snapshotOccupied(int cx, int cy) const {
+  return snapshotState(cx, cy) == CellState::kOccupied;
 }
 
 bool LocalDeltaMappingJob::snapshotFree(int cx, int cy) const {
-  const CellIndex full{cx + crop_x0_, cy + crop_y0_};
-  return geometry_.contains(full) &&
-         snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(full))] ==
-             static_cast<std::uint8_t>(CellState::kFree);
+  return snapshotState(cx, cy) == CellState::kFree;
 }
 
 void LocalDeltaMappingJob::computeChangeSupport() {
@@ -413,14 +414,9 @@ void LocalDeltaMappingJob::applyChangeSupport() {
 }
 
 bool LocalDeltaMappingJob::farInSnapshot(int cx, int cy, int r, std::uint8_t other) const {
-  const int fx = cx + crop_x0_, fy = cy + crop_y0_;
   for (int dy = -r; dy <= r; ++dy) {
     for (int dx = -r; dx <= r; ++dx) {
-      const CellIndex n{fx + dx, fy + dy};
-      if (geometry_.contains(n) &&
-          snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear(n))] == other) {
-        return false;
-      }
+      if (snapshotState(cx + dx, cy + dy) == static_cast<CellState>(other)) return false;
     }
   }
   return true;

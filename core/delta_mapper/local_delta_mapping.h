@@ -170,6 +170,8 @@ class LocalDeltaMappingJob {
 
   // True when the map snapshot is occupied under cell (cx, cy) of delta_ (the crop).
   bool snapshotOccupied(int cx, int cy) const;
+  // State of the map snapshot under crop cell (cx, cy); unknown outside the map.
+  CellState snapshotState(int cx, int cy) const;
   // Fills support_ / removal_ from the disagreeing beams at the aligned poses.
   void computeChangeSupport();
   // Leaves out of delta_ the cells no change supports.

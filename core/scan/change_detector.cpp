@@ -111,28 +111,32 @@ void ChangeDetector::reset() {
   std::fill(votes_.begin(), votes_.end(), Votes());
 }
 
-bool ChangeDetector::deepInside(const OccupancyGrid& map, int cx, int cy, int r) const {
+namespace {
+
+// True when every cell within r (Chebyshev) of (cx, cy), itself included, is in the grid and
+// its state satisfies ok.
+template <typename Ok>
+bool allWithin(const OccupancyGrid& map, int cx, int cy, int r, Ok ok) {
   const GridGeometry& g = map.geometry();
-  if (!g.contains({cx, cy}) || map.state(g.linear({cx, cy})) != CellState::kOccupied) return false;
   for (int dy = -r; dy <= r; ++dy) {
     for (int dx = -r; dx <= r; ++dx) {
       const CellIndex n{cx + dx, cy + dy};
-      if (!g.contains(n) || map.state(g.linear(n)) != CellState::kOccupied) return false;
+      if (!g.contains(n) || !ok(map.state(g.linear(n)))) return false;
     }
   }
   return true;
 }
 
+}  // namespace
+
+bool ChangeDetector::deepInside(const OccupancyGrid& map, int cx, int cy, int r) const {
+  return allWithin(map, cx, cy, r, [](CellState s) { return s == CellState::kOccupied; });
+}
+
 bool ChangeDetector::clearOfStructure(const OccupancyGrid& map, int cx, int cy, int r) const {
   const GridGeometry& g = map.geometry();
-  if (!g.contains({cx, cy}) || map.state(g.linear({cx, cy})) != CellState::kFree) return false;
-  for (int dy = -r; dy <= r; ++dy) {
-    for (int dx = -r; dx <= r; ++dx) {
-      const CellIndex n{cx + dx, cy + dy};
-      if (!g.contains(n) || map.state(g.linear(n)) == CellState::kOccupied) return false;
-    }
-  }
-  return true;
+  return g.contains({cx, cy}) && map.state(g.linear({cx, cy})) == CellState::kFree &&
+         allWithin(map, cx, cy, r, [](CellState s) { return s != CellState::kOccupied; });
 }
 
 std::uint8_t ChangeDetector::unambiguousVerdict(const OccupancyGrid& map,
