@@ -31,10 +31,12 @@ struct DeltaMapRendererOptions {
     o.occupied_threshold = 40;
     return o;
   }
-  // The default ray tracing: no-return beams free up to 12 m.
+  // The default ray tracing: no-return beams free up to 12 m; hits by the cell-centre
+  // convention of the maps it merges into (see ScanInsertionOptions::hit_offset_cells).
   static ScanInsertionOptions deltaMapInsertionOptions() {
     ScanInsertionOptions o;
     o.max_free_range_m = 12.0;
+    o.hit_offset_cells = 0.5;
     return o;
   }
 };

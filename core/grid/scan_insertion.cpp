@@ -20,6 +20,11 @@ Status ScanInsertionOptions::validate() const {
     s << "scan insertion max_free_range_m must be finite and >= 0, got " << max_free_range_m;
     return invalidArgument(s.str());
   }
+  if (!(hit_offset_cells >= 0.0 && hit_offset_cells <= 1.0)) {
+    std::ostringstream s;
+    s << "scan insertion hit_offset_cells must be in [0, 1], got " << hit_offset_cells;
+    return invalidArgument(s.str());
+  }
   return Status::ok();
 }
 
@@ -328,7 +333,7 @@ void ScanInserter::insert(const Pose2& T_world_laser, const Scan& scan, Occupanc
     }
     beam_ux_[i] = cr * beam_cos_[i] - sr * beam_sin_[i];
     beam_uy_[i] = sr * beam_cos_[i] + cr * beam_sin_[i];
-    beam_len_[i] = range_m * inv_res;
+    beam_len_[i] = range_m * inv_res + (beam_state_[i] == kHit ? options_.hit_offset_cells : 0.0);
   }
 
   // Pass 2: near the laser the beams of a run of consecutive traced beams overlap; the cells

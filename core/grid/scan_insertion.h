@@ -17,6 +17,14 @@ struct ScanInsertionOptions {
   // never beyond the scan's own range_max_m; 0 disables. Invalid / dazzled beams are never traced.
   double max_free_range_m = 8.0;
   bool update_occupancy = true;  // false: only the time-map is touched
+  // Where a return's hit falls: the cell containing the point this many cells beyond the
+  // measured endpoint along the beam (cells on the way are misses). 0 is the usual "the
+  // endpoint's cell"; 0.5 makes the map follow the cell-centre convention ("a cell is occupied
+  // when its centre lies inside an obstacle"): a surface in the near half of a cell occupies
+  // it, one in the far half leaves it free and occupies the next. A surface lying on a cell
+  // boundary is then one cell thick on its solid side instead of two (noise puts endpoints on
+  // both sides, and a hit outweighs a miss). In [0, 1].
+  double hit_offset_cells = 0.0;
   Status validate() const;
 };
 

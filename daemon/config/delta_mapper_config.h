@@ -93,6 +93,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("graph_fix_first_node", &o->local.graph.fix_first_node);
     s.value("max_pose_deviation_m", &o->local.max_pose_deviation_m, 1e-3, 100.0);
     s.value("max_pose_deviation_rad", &o->local.max_pose_deviation_rad, 1e-3, 7.0);
+    s.value("render_hit_offset_cells", &o->local.renderer.insertion.hit_offset_cells, 0.0, 1.0);
   });
   v.value("tile_size_cells", &o->tile_size_cells, 4, 256);
   v.value("delta_mapping_enabled", &o->delta_mapping_enabled);

@@ -69,8 +69,10 @@ Scan makeScan(int beams, double angle_min, double inc, double range_max) {
 // The obvious implementation: trace every usable beam with traverseRay, collect the set of
 // crossed cells and the set of hit cells, then apply one update per cell. *touched receives
 // the bounding box of the cells updated.
+// hit_offset_cells: ScanInsertionOptions::hit_offset_cells (a return is traced that much
+// further and its hit is the cell of the extended endpoint).
 void naiveInsert(const Pose2& pose, const Scan& scan, double max_free_range_m, OccupancyGrid* grid,
-                 TimeMap* tm, CellWindow* touched) {
+                 TimeMap* tm, CellWindow* touched, double hit_offset_cells = 0.0) {
   const GridGeometry& g = grid != nullptr ? grid->geometry() : tm->geometry();
   std::vector<std::uint8_t> state(static_cast<std::size_t>(g.cellCount()), 0);
   std::vector<std::int64_t> cells;
@@ -79,7 +81,7 @@ void naiveInsert(const Pose2& pose, const Scan& scan, double max_free_range_m, O
     double r;
     bool hit = false;
     if (scan.hasReturn(i)) {
-      r = scan.ranges_m[i];
+      r = scan.ranges_m[i] + hit_offset_cells * g.resolution();
       hit = true;
     } else if ((scan.flags[i] & kBeamOverflow) || scan.ranges_m[i] >= scan.range_max_m) {
       if (max_free_range_m <= 0.0) continue;
@@ -157,10 +159,11 @@ void realisticScan(std::mt19937& rng, Scan* s) {
 }
 
 void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m,
-                      bool realistic = false) {
+                      bool realistic = false, double hit_offset_cells = 0.0) {
   const GridGeometry g = realistic ? geometry(yaw, 260, 240) : geometry(yaw);
   ScanInsertionOptions opt;
   opt.max_free_range_m = max_free_range_m;
+  opt.hit_offset_cells = hit_offset_cells;
   ScanInserter inserter(g, opt);
   OccupancyGrid fast(g, OccupancyGridOptions{}), slow(g, OccupancyGridOptions{});
   TimeMapOptions to;
@@ -194,7 +197,8 @@ void compareWithNaive(double yaw, bool with_occupancy, double max_free_range_m,
     inserter.clearDirty();
     inserter.insert(pose, scan, with_occupancy ? &fast : nullptr, &tfast);
     filled += inserter.lastFilledCells();
-    naiveInsert(pose, scan, max_free_range_m, with_occupancy ? &slow : nullptr, &tslow, &box);
+    naiveInsert(pose, scan, max_free_range_m, with_occupancy ? &slow : nullptr, &tslow, &box,
+                hit_offset_cells);
     ASSERT_TRUE(fast.data() == slow.data()) << "occupancy differs after scan " << k;
     for (std::int64_t i = 0; i < g.cellCount(); ++i) {
       ASSERT_EQ(tfast.value(i), tslow.value(i)) << "scan " << k << " cell " << i;
@@ -227,6 +231,62 @@ TEST(ScanInserterTest, MatchesNaiveReferenceOnRealisticScansInRotatedGrid) {
   compareWithNaive(2.2, true, 6.0, true);
 }
 TEST(ScanInserterTest, MatchesNaiveReferenceWithoutFreeBeams) { compareWithNaive(1.3, true, 0.0); }
+TEST(ScanInserterTest, MatchesNaiveReferenceWithHalfCellHitOffset) {
+  compareWithNaive(0.4, true, 8.0, false, 0.5);
+  compareWithNaive(1.9, true, 7.0, true, 0.5);
+}
+
+TEST(ScanInserterTest, HitOffsetOutsideZeroToOneIsRefused) {
+  ScanInsertionOptions o;
+  for (double v : {-0.1, 1.5, std::nan("")}) {
+    o.hit_offset_cells = v;
+    EXPECT_FALSE(o.validate().isOk()) << v;
+  }
+  o.hit_offset_cells = 1.0;
+  EXPECT_TRUE(o.validate().isOk());
+}
+
+// A wall whose face lies on a cell boundary, seen head-on by noisy returns (1 cm, as the
+// LMS200): with the endpoint's cell as the hit, noise puts hits on both sides of the boundary
+// and, a hit outweighing a miss, the face is mapped two cells thick, one of them in free
+// space. With the half-cell offset the hit is the cell whose centre lies behind the surface:
+// the free side stays free and the face is the wall's own boundary cell.
+TEST(ScanInserterTest, HalfCellHitOffsetKeepsABoundaryFaceOnItsSolidSide) {
+  const GridGeometry g = geometry();  // origin (-1, -2), 5 cm: x = 1.0 is a cell boundary
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  auto render = [&](double offset, OccupancyGrid* grid) {
+    ScanInsertionOptions o;
+    o.hit_offset_cells = offset;
+    ScanInserter inserter(g, o);
+    Scan scan = makeScan(21, -0.1, 0.01, 8.0);
+    const Pose2 pose{-0.5, 0.0, 0.0};  // the wall x >= 1.0 is 1.5 m ahead
+    for (int k = 0; k < 30; ++k) {
+      for (int i = 0; i < scan.beam_count; ++i) {
+        scan.flags[i] = kBeamOk;
+        scan.ranges_m[i] = static_cast<float>(1.5 / std::cos(scan.angle(i)) + noise(rng));
+      }
+      inserter.insert(pose, scan, grid, nullptr);
+    }
+  };
+  OccupancyGrid plain(g, OccupancyGridOptions{}), centred(g, OccupancyGridOptions{});
+  render(0.0, &plain);
+  render(0.5, &centred);
+  int plain_outside = 0, centred_outside = 0, centred_face = 0, rows = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double y = -0.075 + 0.05 * k;  // cell centres, 2-3 beams each per scan
+    const std::int64_t outside = g.linear(g.worldToCell(0.975, y));  // free side of the face
+    const std::int64_t face = g.linear(g.worldToCell(1.025, y));     // the wall's first cell
+    ++rows;
+    plain_outside += plain.state(outside) == CellState::kOccupied;
+    centred_outside += centred.state(outside) == CellState::kOccupied;
+    centred_face += centred.state(face) == CellState::kOccupied;
+    EXPECT_EQ(centred.state(outside), CellState::kFree) << "y " << y;
+  }
+  EXPECT_EQ(centred_outside, 0);
+  EXPECT_EQ(centred_face, rows);
+  EXPECT_GE(plain_outside, rows - 1);  // what the offset fixes
+}
 
 // The inserter's fast segment marker against traverseRay's walk: same cell sets and the same
 // bounding box, on dyadic segments (exact corners and edges everywhere) and random ones.
