@@ -8,9 +8,10 @@
 namespace deltamap::core {
 namespace {
 
-TimeMapOptions observedMaskOptions() {
+TimeMapOptions observedMaskOptions(double recency_forgetting_time_s) {
   TimeMapOptions o;
   o.initial_value = 0.0;
+  if (recency_forgetting_time_s > 0.0) o.forgetting_time_s = recency_forgetting_time_s;
   return o;
 }
 
@@ -19,6 +20,9 @@ TimeMapOptions observedMaskOptions() {
 Status DeltaMapRendererOptions::validate() const {
   if (!std::isfinite(max_range_m) || max_range_m <= 0.0) {
     return invalidArgument("delta_map.max_range_m must be a positive finite number of metres");
+  }
+  if (!(recency_forgetting_time_s >= 0.0) || !std::isfinite(recency_forgetting_time_s)) {
+    return invalidArgument("delta_map.recency_forgetting_time_s must be finite and >= 0");
   }
   Status s = insertion.validate();
   if (!s) return s;
@@ -30,7 +34,7 @@ DeltaMapRenderer::DeltaMapRenderer(const GridGeometry& map_geometry,
     : geometry_(map_geometry),
       options_(options),
       delta_map_(map_geometry, options.occupancy),
-      observed_(map_geometry, observedMaskOptions()),
+      observed_(map_geometry, observedMaskOptions(options.recency_forgetting_time_s)),
       inserter_(map_geometry, options.insertion) {
   DELTAMAP_CHECK(options_.validate().isOk());
 }
@@ -48,7 +52,13 @@ void DeltaMapRenderer::clearWindow() {
 }
 
 void DeltaMapRenderer::insert(const Pose2& T_map_robot, const Pose2& T_robot_laser,
-                              const Scan& scan) {
+                              const Scan& scan, bool first) {
+  if (options_.recency_forgetting_time_s > 0.0) {
+    if (!first && scan.stamp_us > last_stamp_us_) {
+      observed_.step(static_cast<double>(scan.stamp_us - last_stamp_us_) * 1e-6);
+    }
+    if (first || scan.stamp_us > last_stamp_us_) last_stamp_us_ = scan.stamp_us;
+  }
   const Pose2 T_map_laser = T_map_robot.compose(T_robot_laser);
   const int beams = std::min(std::max(scan.beam_count, 0), kMaxBeams);
   bool far = false;
@@ -73,7 +83,7 @@ void DeltaMapRenderer::insert(const Pose2& T_map_robot, const Pose2& T_robot_las
 void DeltaMapRenderer::render(const ScanGraphAligner& aligner) {
   clearWindow();
   for (int i = 0; i < aligner.size(); ++i) {
-    insert(aligner.alignedPose(i), aligner.options().T_robot_laser, aligner.scan(i));
+    insert(aligner.alignedPose(i), aligner.options().T_robot_laser, aligner.scan(i), i == 0);
   }
   window_ = inserter_.dirtyWindow();
 }
@@ -81,7 +91,7 @@ void DeltaMapRenderer::render(const ScanGraphAligner& aligner) {
 void DeltaMapRenderer::render(const Pose2* T_map_robot, const Scan* scans, int count,
                               const Pose2& T_robot_laser) {
   clearWindow();
-  for (int i = 0; i < count; ++i) insert(T_map_robot[i], T_robot_laser, scans[i]);
+  for (int i = 0; i < count; ++i) insert(T_map_robot[i], T_robot_laser, scans[i], i == 0);
   window_ = inserter_.dirtyWindow();
 }
 

@@ -22,6 +22,11 @@ struct DeltaMapRendererOptions {
   // Log-odds model of the Δ-map. Its scans are few, so one miss already says "free" and a hit
   // outweighs a miss; the defaults of the map's model would leave singly-seen cells unknown.
   OccupancyGridOptions occupancy = deltaMapOccupancyOptions();
+  // Beyond the paper: when > 0, the renderer also keeps per cell how recently the scans
+  // observed it, as a time-map value with this forgetting time (eq. 3 stepped by the stamps of
+  // the scans, oldest first): 1 for cells the last scan saw, less for cells only earlier scans
+  // saw (recency()). 0: every observed cell has recency 1.
+  double recency_forgetting_time_s = 0.0;
   Status validate() const;
 
   // The default Δ-map log-odds model (free below -30, occupied from 40).
@@ -61,7 +66,10 @@ class DeltaMapRenderer {
   // Bounding window of the observed cells (empty before the first render).
   const CellWindow& window() const { return window_; }
   // True when some ray of the rendered scans crossed or ended in the cell.
-  bool observed(std::int64_t index) const { return observed_.value(index) > 0.5; }
+  bool observed(std::int64_t index) const { return observed_.value(index) > 0.0; }
+  // Time-map value of the cell as of the last rendered scan (see recency_forgetting_time_s);
+  // 0 where no ray passed.
+  double recency(std::int64_t index) const { return observed_.value(index); }
   // Tri-state Δ-map: unobserved cells unknown, others by the occupancy thresholds.
   // out must have the map's geometry (its cells are resized only if the size differs).
   void toTriState(TriStateGrid* out) const;
@@ -69,12 +77,15 @@ class DeltaMapRenderer {
 
  private:
   void clearWindow();
-  void insert(const Pose2& T_map_robot, const Pose2& T_robot_laser, const Scan& scan);
+  void insert(const Pose2& T_map_robot, const Pose2& T_robot_laser, const Scan& scan, bool first);
 
   GridGeometry geometry_;
   DeltaMapRendererOptions options_;
   OccupancyGrid delta_map_;
-  TimeMap observed_;  // a time-map that never decays: 1 where a ray passed, 0 elsewhere
+  // A time-map stepped between scans by their stamps (never, without recency): > 0 where a ray
+  // passed, 0 elsewhere.
+  TimeMap observed_;
+  std::int64_t last_stamp_us_ = 0;
   ScanInserter inserter_;
   Scan clipped_;  // scratch: a scan with far returns turned into no-return beams
   CellWindow window_;

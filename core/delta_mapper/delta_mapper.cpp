@@ -182,7 +182,12 @@ void DeltaMapper::storeLeadIn() {
 }
 
 std::unique_ptr<LocalDeltaMappingJob> DeltaMapper::createJob() const {
-  return std::make_unique<LocalDeltaMappingJob>(map_.geometry(), options_.grid, options_.local,
+  LocalDeltaMappingOptions local = options_.local;
+  // Merged cells are stamped by when the episode last saw them, on the time-map's clock.
+  if (local.merge_recency) {
+    local.renderer.recency_forgetting_time_s = options_.time_map.forgetting_time_s;
+  }
+  return std::make_unique<LocalDeltaMappingJob>(map_.geometry(), options_.grid, local,
                                                 options_.store.capacity,
                                                 options_.tracker.T_robot_laser);
 }
@@ -211,7 +216,7 @@ Status DeltaMapper::applyJob(const LocalDeltaMappingJob& job) {
     return Status::ok();
   }
   CellWindow changed;
-  if (auto s = job.mergeInto(&map_, &time_map_, &changed); !s.isOk()) {
+  if (auto s = job.mergeInto(&map_, &time_map_, &changed, last_scan_stamp_us_); !s.isOk()) {
     ++counters_.merges_refused;
     return s;
   }

@@ -98,9 +98,12 @@ Status LocalDeltaMappingOptions::validate() const {
     return invalidArgument("local_delta_mapping.max_pose_deviation_* must be > 0");
   }
   if (!std::isfinite(change_support_radius_m) || change_support_radius_m < 0.0 ||
-      !std::isfinite(removal_support_radius_m) || removal_support_radius_m < 0.0) {
+      !std::isfinite(removal_support_radius_m) || removal_support_radius_m < 0.0 ||
+      !(unflagged_removal_depth_m >= 0.0 && unflagged_removal_depth_m <= 5.0) ||
+      !(unflagged_addition_clearance_m >= 0.0 && unflagged_addition_clearance_m <= 5.0)) {
     return invalidArgument(
-        "local_delta_mapping.change_support_radius_m and removal_support_radius_m must be >= 0");
+        "local_delta_mapping.change_support_radius_m and removal_support_radius_m must be >= 0, "
+        "unflagged_removal_depth_m and unflagged_addition_clearance_m in [0, 5]");
   }
   if (!(max_changed_structure_fraction >= 0.0 && max_changed_structure_fraction <= 1.0)) {
     return invalidArgument("local_delta_mapping.max_changed_structure_fraction must be in [0, 1]");
@@ -128,8 +131,11 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
       aligner_(options.aligner) {
   tracked_.reserve(static_cast<std::size_t>(capacity));
   support_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  recency_.reserve(static_cast<std::size_t>(geometry.cellCount()));
   removal_.reserve(static_cast<std::size_t>(geometry.cellCount()));
   scratch_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  dist_free_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  dist_occupied_.reserve(static_cast<std::size_t>(geometry.cellCount()));
   verdicts_.resize(static_cast<std::size_t>(capacity) * kMaxBeams);
   aligned_.reserve(static_cast<std::size_t>(capacity));
   snapshot_tri_.geometry = geometry;
@@ -157,6 +163,7 @@ Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& m
               verdicts_.begin() + static_cast<std::ptrdiff_t>(i) * kMaxBeams);
   }
   count_ = store.size();
+  last_scan_stamp_us_ = count_ > 0 ? store.at(count_ - 1).scan.stamp_us : 0;
   suppressed_cells_ = 0;
   unsupported_cells_ = 0;
   std::memcpy(snapshot_.mutableData().data(), map.data().data(),
@@ -225,12 +232,23 @@ Status LocalDeltaMappingJob::run() {
                 &delta_full_.cells[static_cast<std::size_t>(geometry_.linear({x0, cy}))],
                 static_cast<std::size_t>(x1 - x0));
   }
+  recency_.clear();
+  if (useRecency()) {
+    recency_.resize(delta_.cells.size());
+    for (int cy = y0; cy < y1; ++cy) {
+      for (int cx = x0; cx < x1; ++cx) {
+        recency_[static_cast<std::size_t>(cy - y0) * (x1 - x0) + (cx - x0)] =
+            static_cast<float>(renderer_.recency(geometry_.linear({cx, cy})));
+      }
+    }
+  }
 
   // Map Merge, alignment part: the rigid transform that overlays the Δ-map on the map,
   // searched around the graph's estimate (identity: the Δ-map is already in the map frame).
   snapshot_.toTriState(&snapshot_tri_);
   // The change support (where the detector's disagreeing beams went) is computed first: an
   // episode whose Δ-map disagrees with the map nearly everywhere is a pose error, not a change.
+  computeSnapshotDistances();
   computeChangeSupport();
   if (options_.change_support_radius_m > 0.0) {
     std::int64_t occupied = 0, changed = 0;
@@ -324,6 +342,7 @@ bool LocalDeltaMappingJob::snapshotFree(int cx, int cy) const {
 
 void LocalDeltaMappingJob::computeChangeSupport() {
   shallow_beams_ = 0;
+  unflagged_support_beams_ = 0;
   if (options_.change_support_radius_m <= 0.0) return;
   const GridGeometry& g = delta_.geometry;
   const auto kFreeState = static_cast<std::uint8_t>(CellState::kFree);
@@ -339,41 +358,78 @@ void LocalDeltaMappingJob::computeChangeSupport() {
       (*mask)[static_cast<std::size_t>(g.linear({cx, cy}))] = 1;
     }
   };
+  const int unflagged_depth =
+      options_.unflagged_removal_depth_m <= 0.0
+          ? 0
+          : std::max(1, static_cast<int>(
+                            std::lround(options_.unflagged_removal_depth_m / g.resolution())));
+  const int unflagged_clearance =
+      options_.unflagged_addition_clearance_m <= 0.0
+          ? 0
+          : std::max(1, static_cast<int>(
+                            std::lround(options_.unflagged_addition_clearance_m / g.resolution())));
+  const auto kOccupiedState = static_cast<std::uint8_t>(CellState::kOccupied);
   for (int i = 0; i < count_; ++i) {
     const Scan& scan = graph_.scan(i);
     const Pose2 laser = aligned_[static_cast<std::size_t>(i)].compose(T_robot_laser_);
     const std::uint8_t* verdict = &verdicts_[static_cast<std::size_t>(i) * kMaxBeams];
     for (int b = 0; b < scan.beam_count; ++b) {
-      if (verdict[b] == 0) continue;
+      const bool flagged = verdict[b] != 0;
+      if (!flagged && (!scan.hasReturn(b) || (unflagged_depth == 0 && unflagged_clearance == 0))) {
+        continue;
+      }
       const double range = scan.hasReturn(b) ? scan.ranges_m[b] : scan.range_max_m;
       double ex, ey;
       laser.transformPoint(range * std::cos(scan.angle(b)), range * std::sin(scan.angle(b)), &ex,
                            &ey);
+      bool supported = false;
       if (scan.hasReturn(b)) {
         const CellIndex c = g.worldToCell(ex, ey);
-        mark(&support_, c.cx, c.cy);  // a new surface
+        // A new surface: any flagged return; an unflagged one only in open map space.
+        if (flagged || (unflagged_clearance > 0 && snapshotFree(c.cx, c.cy) &&
+                        farInSnapshot(c.cx, c.cy, unflagged_clearance, kOccupiedState))) {
+          mark(&support_, c.cx, c.cy);
+          supported = !flagged;
+        }
       }
       // Map surfaces the beam passed through: something left there. Unless it ran deep into
       // the map's structure, or through it into free space beyond, it is a shallow overshoot
-      // (a pose error) and supports no removal (see min_removal_depth_m).
+      // (a pose error) and supports no removal (see min_removal_depth_m). An unflagged beam
+      // must run deep (unflagged_removal_depth_m).
+      const int need_depth = flagged ? depth_cells : unflagged_depth;
+      if (!flagged && need_depth == 0) {
+        unflagged_support_beams_ += supported;
+        continue;
+      }
+      // An unflagged beam is traced from where it first comes near map structure: steps of
+      // the distance to the nearest map-occupied cell skip the open space (most beams agree
+      // with the map and meet structure only at their return).
+      double sx = laser.x_m, sy = laser.y_m;
+      if (!flagged && !skipToStructure(laser.x_m, laser.y_m, ex, ey, &sx, &sy)) {
+        unflagged_support_beams_ += supported;
+        continue;
+      }
       path_count_ = 0;
-      bool entered = false, deep = depth_cells == 0;
+      bool entered = false, deep = need_depth == 0;
       int free_after = 0;
-      traverseRay(g, laser.x_m, laser.y_m, ex, ey, [&](int cx, int cy) {
+      traverseRay(g, sx, sy, ex, ey, [&](int cx, int cy) {
         if (snapshotOccupied(cx, cy)) {
           entered = true;
           if (path_count_ < static_cast<int>(path_.size())) path_[path_count_++] = {cx, cy};
-          if (!deep) deep = farInSnapshot(cx, cy, depth_cells, kFreeState);
+          if (!deep) deep = farInSnapshot(cx, cy, need_depth, kFreeState);
         } else if (entered && snapshotFree(cx, cy)) {
           ++free_after;
         }
         return true;
       });
       // The return cell itself (and the one before it) may be the far surface.
-      if (!deep && free_after < depth_cells + 2) {
-        ++shallow_beams_;
+      const bool through = flagged && free_after >= depth_cells + 2;
+      if (!deep && !through) {
+        if (flagged) ++shallow_beams_;
+        unflagged_support_beams_ += supported;
         continue;
       }
+      unflagged_support_beams_ += !flagged;
       for (int k = 0; k < path_count_; ++k) {
         mark(&support_, path_[k].cx, path_[k].cy);
         mark(&removal_, path_[k].cx, path_[k].cy);
@@ -414,6 +470,14 @@ void LocalDeltaMappingJob::applyChangeSupport() {
 }
 
 bool LocalDeltaMappingJob::farInSnapshot(int cx, int cy, int r, std::uint8_t other) const {
+  const int x = cx + crop_x0_ - dist_x0_, y = cy + crop_y0_ - dist_y0_;
+  const auto kOccupied = static_cast<std::uint8_t>(CellState::kOccupied);
+  const auto kFree = static_cast<std::uint8_t>(CellState::kFree);
+  if (r <= kDistanceMarginCells && (other == kFree || other == kOccupied) && x >= 0 && y >= 0 &&
+      x < dist_w_ && y < dist_h_) {
+    const std::vector<std::uint8_t>& d = other == kFree ? dist_free_ : dist_occupied_;
+    return d[static_cast<std::size_t>(y) * dist_w_ + x] > r;
+  }
   for (int dy = -r; dy <= r; ++dy) {
     for (int dx = -r; dx <= r; ++dx) {
       if (snapshotState(cx + dx, cy + dy) == static_cast<CellState>(other)) return false;
@@ -422,10 +486,100 @@ bool LocalDeltaMappingJob::farInSnapshot(int cx, int cy, int r, std::uint8_t oth
   return true;
 }
 
-Status LocalDeltaMappingJob::mergeInto(OccupancyGrid* map, TimeMap* time_map,
-                                       CellWindow* changed) const {
+bool LocalDeltaMappingJob::skipToStructure(double x0, double y0, double x1, double y1, double* sx,
+                                           double* sy) const {
+  const GridGeometry& g = delta_.geometry;
+  const double len = std::hypot(x1 - x0, y1 - y0);
+  if (!(len > 0.0)) return false;
+  const double ux = (x1 - x0) / len, uy = (y1 - y0) / len, res = g.resolution();
+  double t = 0.0;
+  while (t < len) {
+    const double x = x0 + ux * t, y = y0 + uy * t;
+    const CellIndex c = g.worldToCell(x, y);
+    const int wx = c.cx + crop_x0_ - dist_x0_, wy = c.cy + crop_y0_ - dist_y0_;
+    if (wx < 0 || wy < 0 || wx >= dist_w_ || wy >= dist_h_) break;  // trace from here
+    const int d = dist_occupied_[static_cast<std::size_t>(wy) * dist_w_ + wx];
+    // No occupied cell within d cells of this one: d - 1 cells further along the beam (in
+    // either axis) are still in that square.
+    if (d <= 1) break;
+    t += (d - 1) * res;
+  }
+  if (t >= len) {
+    // Open space to the return: only the return's own cell is left to look at.
+    const CellIndex c = g.worldToCell(x1, y1);
+    if (!snapshotOccupied(c.cx, c.cy)) return false;
+    t = std::max(0.0, len - res);
+  }
+  *sx = x0 + ux * t;
+  *sy = y0 + uy * t;
+  return true;
+}
+
+void LocalDeltaMappingJob::computeSnapshotDistances() {
+  // The crop grown by the margin: a cell of the crop has every cell within the margin inside
+  // the window (or outside the map, where the snapshot is unknown), so the distances of the two
+  // passes below are exact up to the margin.
+  const int m = kDistanceMarginCells;
+  dist_x0_ = std::max(0, crop_x0_ - m);
+  dist_y0_ = std::max(0, crop_y0_ - m);
+  const int x1 = std::min(geometry_.width(), crop_x0_ + delta_.geometry.width() + m);
+  const int y1 = std::min(geometry_.height(), crop_y0_ + delta_.geometry.height() + m);
+  dist_w_ = std::max(0, x1 - dist_x0_);
+  dist_h_ = std::max(0, y1 - dist_y0_);
+  const auto n = static_cast<std::size_t>(dist_w_) * static_cast<std::size_t>(dist_h_);
+  dist_free_.assign(n, 255);
+  dist_occupied_.assign(n, 255);
+  const auto kOccupied = static_cast<std::uint8_t>(CellState::kOccupied);
+  const auto kFree = static_cast<std::uint8_t>(CellState::kFree);
+  for (int y = 0; y < dist_h_; ++y) {
+    const std::uint8_t* row =
+        &snapshot_tri_.cells[static_cast<std::size_t>(geometry_.linear({dist_x0_, dist_y0_ + y}))];
+    for (int x = 0; x < dist_w_; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * dist_w_ + x;
+      if (row[x] == kFree) dist_free_[k] = 0;
+      if (row[x] == kOccupied) dist_occupied_[k] = 0;
+    }
+  }
+  // Two-pass chamfer with unit weights on all 8 neighbours: the exact Chebyshev distance.
+  const int w = dist_w_, h = dist_h_;
+  for (std::vector<std::uint8_t>* dist : {&dist_free_, &dist_occupied_}) {
+    std::uint8_t* d = dist->data();
+    auto relax = [&](std::size_t k, int x, int y) {
+      if (x < 0 || y < 0 || x >= w || y >= h) return;
+      const std::uint8_t v = d[static_cast<std::size_t>(y) * w + x];
+      if (v < 255 && v + 1 < d[k]) d[k] = static_cast<std::uint8_t>(v + 1);
+    };
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const std::size_t k = static_cast<std::size_t>(y) * w + x;
+        relax(k, x - 1, y);
+        relax(k, x - 1, y - 1);
+        relax(k, x, y - 1);
+        relax(k, x + 1, y - 1);
+      }
+    }
+    for (int y = h - 1; y >= 0; --y) {
+      for (int x = w - 1; x >= 0; --x) {
+        const std::size_t k = static_cast<std::size_t>(y) * w + x;
+        relax(k, x + 1, y);
+        relax(k, x + 1, y + 1);
+        relax(k, x, y + 1);
+        relax(k, x - 1, y + 1);
+      }
+    }
+  }
+}
+
+Status LocalDeltaMappingJob::mergeInto(OccupancyGrid* map, TimeMap* time_map, CellWindow* changed,
+                                       TimestampUs now_us) const {
   if (!accepted_) return Status(StatusCode::kFailedPrecondition, "job result was not accepted");
-  auto window = mergeDeltaMap(delta_, alignment_.transform(), map, time_map);
+  double scale = 1.0;
+  if (useRecency() && time_map != nullptr && now_us > last_scan_stamp_us_) {
+    scale = std::exp(-static_cast<double>(now_us - last_scan_stamp_us_) * 1e-6 /
+                     time_map->options().forgetting_time_s);
+  }
+  auto window = mergeDeltaMap(delta_, alignment_.transform(), map, time_map,
+                              useRecency() ? &recency_ : nullptr, scale);
   if (!window.isOk()) return window.status();
   *changed = *window;
   return Status::ok();

@@ -86,6 +86,21 @@ struct LocalDeltaMappingOptions {
   // seeds 100-105 mapped 91 % of seen changes, at 0.25 m 93 %, and without the test one run
   // in six merged a 0.3 m pose error and lost track. 0 disables.
   double min_removal_depth_m = 0.25;
+  // Beyond the paper: the episode's own evidence. The detector judges only every
+  // beam_stride-th beam and skips grazing ones and short runs (its per-scan decision must not
+  // flag pose error), so a glimpsed change leaves few judged beams. Off the real-time path the
+  // job tests every beam of the stored scans at its aligned pose with the detector's two
+  // pose-robust tests: a beam that ran through a map cell unflagged_removal_depth_m deep inside
+  // solid structure (every cell that near map-occupied) supports a removal along its path, a
+  // return lying in map-free space unflagged_addition_clearance_m clear of every map-occupied
+  // cell supports a new surface. 0 disables either.
+  double unflagged_removal_depth_m = 0.35;
+  double unflagged_addition_clearance_m = 0.35;
+  // Beyond the paper: merged cells get the time-map value of their last observation in the
+  // episode rather than 1 (renderer.recency_forgetting_time_s, which DeltaMapper sets to the
+  // time-map's C_t): a slot the episode's early scans saw empty and a container then hid is not
+  // marked as freshly observed.
+  bool merge_recency = true;
   Status validate() const;
 };
 
@@ -113,8 +128,10 @@ class LocalDeltaMappingJob {
   // the verdict is in accepted() / reason().
   Status run();
   // Applies an accepted result: observed Δ-map cells replace the map's, time-map set to 1
-  // there; `changed` receives the window written.
-  Status mergeInto(OccupancyGrid* map, TimeMap* time_map, CellWindow* changed) const;
+  // there (with merge_recency: to the value of their last observation, decayed from the last
+  // stored scan to now_us); `changed` receives the window written.
+  Status mergeInto(OccupancyGrid* map, TimeMap* time_map, CellWindow* changed,
+                   TimestampUs now_us = 0) const;
 
   bool accepted() const { return accepted_; }
   const std::string& reason() const { return reason_; }
@@ -128,6 +145,8 @@ class LocalDeltaMappingJob {
   // Disagreeing beams whose overshoot was too shallow to support a removal (see
   // min_removal_depth_m).
   std::int64_t shallowBeams() const { return shallow_beams_; }
+  // Beams the detector had not flagged that supported a change (see unflagged_removal_depth_m).
+  std::int64_t unflaggedSupportBeams() const { return unflagged_support_beams_; }
   // Fraction of the Δ-map's occupied cells in supported change (-1 before a run got there).
   double changedStructureFraction() const { return changed_structure_fraction_; }
   // Aligned poses (map frame) of the stored scans, oldest first.
@@ -149,13 +168,16 @@ class LocalDeltaMappingJob {
   ScanGraphAligner graph_;
   DeltaMapRenderer renderer_;
   MapAligner aligner_;
-  TriStateGrid delta_full_;  // renderer output, map geometry
-  TriStateGrid delta_;       // cropped to the observed window (+ margin)
+  TriStateGrid delta_full_;     // renderer output, map geometry
+  TriStateGrid delta_;          // cropped to the observed window (+ margin)
+  std::vector<float> recency_;  // per cell of delta_ (merge_recency)
   AlignmentResult alignment_;
   int count_ = 0;
+  TimestampUs last_scan_stamp_us_ = 0;  // of the last stored scan
   std::int64_t suppressed_cells_ = 0;
   std::int64_t unsupported_cells_ = 0;
   std::int64_t shallow_beams_ = 0;
+  std::int64_t unflagged_support_beams_ = 0;
   double changed_structure_fraction_ = -1.0;
   // Map-occupied cells one beam crossed (computeChangeSupport).
   std::array<CellIndex, 1024> path_{};
@@ -168,6 +190,9 @@ class LocalDeltaMappingJob {
   bool accepted_ = false;
   std::string reason_;
 
+  bool useRecency() const {
+    return options_.merge_recency && options_.renderer.recency_forgetting_time_s > 0.0;
+  }
   // True when the map snapshot is occupied under cell (cx, cy) of delta_ (the crop).
   bool snapshotOccupied(int cx, int cy) const;
   // State of the map snapshot under crop cell (cx, cy); unknown outside the map.
@@ -180,6 +205,17 @@ class LocalDeltaMappingJob {
   bool snapshotFree(int cx, int cy) const;
   // True when no snapshot cell in state `other` lies within r cells of crop cell (cx, cy).
   bool farInSnapshot(int cx, int cy, int r, std::uint8_t other) const;
+  // Chebyshev distances (cells, saturated at 255) from every cell of the crop grown by
+  // kDistanceMarginCells to the nearest snapshot-free and snapshot-occupied cell, so that
+  // farInSnapshot is one lookup for r up to that margin.
+  void computeSnapshotDistances();
+  // Moves (x0, y0) along the segment to (x1, y1) (world) while it stays more than a cell from
+  // every map-occupied cell; *sx, *sy receive where to start tracing. False when the whole
+  // segment, its end cell included, is clear of map-occupied cells.
+  bool skipToStructure(double x0, double y0, double x1, double y1, double* sx, double* sy) const;
+  static constexpr int kDistanceMarginCells = 16;
+  std::vector<std::uint8_t> dist_free_, dist_occupied_;
+  int dist_x0_ = 0, dist_y0_ = 0, dist_w_ = 0, dist_h_ = 0;  // window, map cells
 };
 
 }  // namespace deltamap::core

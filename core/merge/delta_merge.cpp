@@ -26,8 +26,8 @@ Status checkInputs(const TriStateGrid& delta, const Pose2& T_map_delta,
   return Status::ok();
 }
 
-// Calls write(map_index, state) for every map cell whose centre lies in a known Δ-map cell;
-// returns the bounding window of those cells.
+// Calls write(map_index, state, delta_index) for every map cell whose centre lies in a known Δ-map
+// cell; returns the bounding window of those cells.
 template <typename Writer>
 CellWindow forEachCovered(const TriStateGrid& delta, const Pose2& T_map_delta,
                           const GridGeometry& mg, Writer&& write) {
@@ -67,9 +67,10 @@ CellWindow forEachCovered(const TriStateGrid& delta, const Pose2& T_map_delta,
       if (dx < 0.0 || dy < 0.0) continue;
       const int ix = static_cast<int>(dx), iy = static_cast<int>(dy);
       if (ix >= dw || iy >= dh) continue;
-      const std::uint8_t v = delta.cells[static_cast<std::int64_t>(iy) * dw + ix];
+      const std::int64_t d = static_cast<std::int64_t>(iy) * dw + ix;
+      const std::uint8_t v = delta.cells[static_cast<std::size_t>(d)];
       if (v != kFreeCell && v != kOccupiedCell) continue;
-      write(static_cast<std::int64_t>(y) * mg.width() + x, v);
+      write(static_cast<std::int64_t>(y) * mg.width() + x, v, d);
       written.x0 = std::min(written.x0, x);
       written.y0 = std::min(written.y0, y);
       written.x1 = std::max(written.x1, x + 1);
@@ -83,18 +84,33 @@ CellWindow forEachCovered(const TriStateGrid& delta, const Pose2& T_map_delta,
 }  // namespace
 
 Result<CellWindow> mergeDeltaMap(const TriStateGrid& delta, const Pose2& T_map_delta,
-                                 OccupancyGrid* map, TimeMap* time_map) {
+                                 OccupancyGrid* map, TimeMap* time_map,
+                                 const std::vector<float>* recency, double recency_scale) {
   if (map == nullptr) return invalidArgument("mergeDeltaMap: no map");
   if (Status st = checkInputs(delta, T_map_delta, map->geometry()); !st) return st;
   if (time_map != nullptr && !time_map->geometry().sameAs(map->geometry())) {
     return invalidArgument("mergeDeltaMap: time-map geometry differs from the map's");
   }
+  if (!(recency_scale >= 0.0 && recency_scale <= 1.0)) {
+    return invalidArgument("mergeDeltaMap: recency_scale must be in [0, 1]");
+  }
+  if (recency != nullptr && recency->size() != delta.cells.size()) {
+    return invalidArgument("mergeDeltaMap: " + std::to_string(recency->size()) +
+                           " recency values for " + std::to_string(delta.cells.size()) +
+                           " Δ-map cells");
+  }
   const std::int16_t free_value = map->options().clamp_min;
   const std::int16_t occupied_value = map->options().clamp_max;
   return forEachCovered(
-      delta, T_map_delta, map->geometry(), [&](std::int64_t index, std::uint8_t state) {
+      delta, T_map_delta, map->geometry(),
+      [&](std::int64_t index, std::uint8_t state, std::int64_t d) {
         map->setLogOdds(index, state == kOccupiedCell ? occupied_value : free_value);
-        if (time_map != nullptr) time_map->touch(index);
+        if (time_map == nullptr) return;
+        if (recency != nullptr) {
+          time_map->setValue(index, recency_scale * (*recency)[static_cast<std::size_t>(d)]);
+        } else {
+          time_map->touch(index);
+        }
       });
 }
 
@@ -106,7 +122,9 @@ Result<CellWindow> mergeDeltaMap(const TriStateGrid& delta, const Pose2& T_map_d
   }
   if (Status st = checkInputs(delta, T_map_delta, map->geometry); !st) return st;
   return forEachCovered(delta, T_map_delta, map->geometry,
-                        [&](std::int64_t index, std::uint8_t state) { map->cells[index] = state; });
+                        [&](std::int64_t index, std::uint8_t state, std::int64_t) {
+                          map->cells[static_cast<std::size_t>(index)] = state;
+                        });
 }
 
 }  // namespace deltamap::core

@@ -93,6 +93,9 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("graph_fix_first_node", &o->local.graph.fix_first_node);
     s.value("max_pose_deviation_m", &o->local.max_pose_deviation_m, 1e-3, 100.0);
     s.value("max_pose_deviation_rad", &o->local.max_pose_deviation_rad, 1e-3, 7.0);
+    s.value("merge_recency", &o->local.merge_recency);
+    s.value("unflagged_removal_depth_m", &o->local.unflagged_removal_depth_m, 0.0, 5.0);
+    s.value("unflagged_addition_clearance_m", &o->local.unflagged_addition_clearance_m, 0.0, 5.0);
     s.value("render_hit_offset_cells", &o->local.renderer.insertion.hit_offset_cells, 0.0, 1.0);
   });
   v.value("tile_size_cells", &o->tile_size_cells, 4, 256);

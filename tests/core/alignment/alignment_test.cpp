@@ -523,6 +523,36 @@ TEST(DeltaMapRendererTest, RenderClearsThePreviousDeltaMap) {
   EXPECT_TRUE(renderer.observed(geometry.linear(geometry.worldToCell(28.5, 32.5))));
 }
 
+// With recency the renderer remembers how long before the last scan each cell was seen: eq. 3
+// stepped by the scans' stamps. Without it every observed cell has recency 1.
+TEST(DeltaMapRendererTest, RecencyFollowsTheStampsOfTheScansThatSawACell) {
+  const GridGeometry geometry = testing::warehouseGeometry();
+  std::mt19937 rng(5);
+  const Pose2 poses[2] = {{2.5, 10.0, M_PI / 2}, {27.5, 32.5, 0.0}};  // views far apart
+  Scan scans[2] = {scanAt(testing::warehouseBoxes(), poses[0], &rng),
+                   scanAt(testing::warehouseBoxes(), poses[1], &rng)};
+  scans[0].stamp_us = 5000000;
+  scans[1].stamp_us = 15000000;  // 10 s later
+  const std::int64_t seen_first = geometry.linear(geometry.worldToCell(2.5, 11.0));
+  const std::int64_t seen_last = geometry.linear(geometry.worldToCell(28.5, 32.5));
+  DeltaMapRendererOptions o;
+  o.recency_forgetting_time_s = 100.0;
+  DeltaMapRenderer with(geometry, o);
+  with.render(poses, scans, 2, Pose2{});
+  EXPECT_TRUE(with.observed(seen_first));
+  EXPECT_NEAR(with.recency(seen_first), 1.0 - 10.0 / 100.0, 1e-9);  // one eq. 3 step
+  EXPECT_NEAR(with.recency(seen_last), 1.0, 1e-12);
+  EXPECT_EQ(with.recency(geometry.linear(geometry.worldToCell(15.0, 0.1))), 0.0);  // unseen
+  DeltaMapRenderer without(geometry, DeltaMapRendererOptions());
+  without.render(poses, scans, 2, Pose2{});
+  EXPECT_NEAR(without.recency(seen_first), 1.0, 1e-12);
+  // Re-rendering starts the clock afresh: the first scan alone is as recent as it gets.
+  with.render(poses, scans, 1, Pose2{});
+  EXPECT_NEAR(with.recency(seen_first), 1.0, 1e-12);
+  o.recency_forgetting_time_s = -1.0;
+  EXPECT_FALSE(o.validate().isOk());
+}
+
 TEST(DeltaMapRendererTest, AddScanAndRenderDoNotAllocate) {
   const GridGeometry geometry = testing::warehouseGeometry();
   const Episode e = makeEpisode(testing::warehouseBoxes(), 30, 3);

@@ -329,15 +329,18 @@ struct Episode {
   int compared_beams = 0;
 };
 
+// after / switch_at: from scan switch_at on the scans see `after` (a change while the robot
+// watched).
 void buildEpisode(const World& world, const OccupancyGrid& map, const Pose2& tracker_error,
-                  Episode* episode) {
+                  Episode* episode, const World* after = nullptr, int switch_at = -1) {
   std::mt19937 rng(5);
   ChangeDetector detector{ChangeDetectorOptions()};
   const Pose2 T_odom_map{2.0, -1.0, 0.2};  // the odometry frame is arbitrary
   for (int k = 0; k <= 50; ++k) {
     const Pose2 truth{7.0 + 0.12 * k, 10.0, 0.0};
     const Pose2 recorded = truth.compose(tracker_error);
-    const Scan scan = world.scan(truth, 1000000 + 100000 * k, &rng);
+    const World& seen = after != nullptr && k >= switch_at ? *after : world;
+    const Scan scan = seen.scan(truth, 1000000 + 100000 * k, &rng);
     detector.update(map, recorded, scan);  // the laser sits at the robot's origin
     const auto& verdicts = detector.beamVerdicts();
     ASSERT_TRUE(episode->store.offer(recorded, T_odom_map.compose(truth), scan, &verdicts));
@@ -482,6 +485,100 @@ TEST(LocalDeltaMappingJobTest, ShallowOvershootSupportsNoRemovalButARemovedBlock
   EXPECT_EQ(supportOf(hall, truth, off, 0.0), 0);  // the test disabled
   // The block really left: the beams run 2 m through it, deep inside.
   EXPECT_EQ(supportOf(without, truth, truth, 0.25), 0);
+}
+
+// A container put down beside the path while the robot drove past: the episode's early scans
+// saw its place empty, the later ones its face. Its interior stays free in the Δ-map (nothing
+// later saw it), but with merge_recency the merged interior carries the time-map value of
+// those early scans, not 1: the robot does not claim to have seen it after the change.
+TEST(LocalDeltaMappingJobTest, CellsSeenOnlyBeforeAChangeAreNotMergedAsFresh) {
+  World before;
+  const OccupancyGrid map = before.grid();
+  World after;
+  after.fill(9.4, 11.0, 10.6, 12.2, true);
+  constexpr int kSwitch = 15;  // scans 0..14 see the empty place (x <= 8.7), 15..50 the container
+  Episode episode;
+  buildEpisode(before, map, Pose2{}, &episode, &after, kSwitch);
+  ASSERT_GE(episode.scans_with_verdicts, 3);
+  const DeltaMapperOptions base = testOptions();
+  const double C = base.time_map.forgetting_time_s;
+  auto merged = [&](bool recency, TimeMap* time_map, OccupancyGrid* out) {
+    LocalDeltaMappingOptions o = base.local;
+    o.merge_recency = recency;
+    o.renderer.recency_forgetting_time_s = recency ? C : 0.0;
+    LocalDeltaMappingJob job(map.geometry(), base.grid, o, base.store.capacity,
+                             base.tracker.T_robot_laser);
+    ASSERT_TRUE(job.load(episode.store, map).isOk());
+    ASSERT_TRUE(job.run().isOk());
+    ASSERT_TRUE(job.accepted()) << job.reason();
+    *out = map;
+    CellWindow changed;
+    // Merged 1 s after the last stored scan (stamp 1 s + 50 x 0.1 s).
+    ASSERT_TRUE(job.mergeInto(out, time_map, &changed, 7000000).isOk());
+  };
+  TimeMap fresh(map.geometry(), base.time_map), stamped(map.geometry(), base.time_map);
+  fresh.step(100.0);
+  stamped.step(100.0);
+  const double untouched = stamped.value(0);
+  OccupancyGrid m1 = map, m2 = map;
+  merged(false, &fresh, &m1);
+  merged(true, &stamped, &m2);
+  EXPECT_EQ(m1.data(), m2.data());  // the same cells merged either way
+  // The last scan that can have seen the interior was scan kSwitch - 1 (t = 2.4 s): merged
+  // 4.6 s later its value is at most exp(-4.6 / C) (eq. 3's product is a little below).
+  const double limit = std::exp(-4.6 / C) + 1e-9;
+  int interior = 0, face = 0;
+  const GridGeometry& g = map.geometry();
+  for (int cy = int(11.125 / kRes); cy < int(12.1 / kRes); ++cy) {  // behind the face row
+    for (int cx = int(9.5 / kRes); cx < int(10.5 / kRes); ++cx) {
+      const std::int64_t i = g.linear({cx, cy});
+      if (stamped.value(i) == untouched) continue;  // not merged
+      ++interior;
+      EXPECT_NEAR(fresh.value(i), 1.0, 1e-9);
+      EXPECT_LE(stamped.value(i), limit) << cx << "," << cy;
+      EXPECT_EQ(m2.state(i), CellState::kFree);  // what the early scans saw
+    }
+  }
+  // The face row the later scans hit is fresher than anything only the early scans saw.
+  for (int cx = int(9.5 / kRes); cx < int(10.5 / kRes); ++cx) {
+    const std::int64_t i = g.linear({cx, int(11.025 / kRes)});
+    if (m2.state(i) == CellState::kOccupied && stamped.value(i) > limit) ++face;
+  }
+  EXPECT_GE(interior, 10);
+  EXPECT_GE(face, 10);
+}
+
+// The job's own evidence: beams the detector did not flag support a removal when they ran
+// deep into the map's structure, never when a pose error put their returns just inside it.
+TEST(LocalDeltaMappingJobTest, UnflaggedBeamsSupportARemovalOnlyWhenTheyRunDeep) {
+  World hall;
+  hall.fill(8.0, 12.0, 10.0, 14.0, true);
+  const OccupancyGrid map = hall.grid();
+  World without;
+  std::mt19937 rng(13);
+  auto supportOf = [&](const World& world, const Pose2& truth, const Pose2& recorded,
+                       double depth_m) {
+    ScanStore store{ScanStoreOptions()};
+    const std::array<std::uint8_t, kMaxBeams> verdicts{};  // the detector flagged nothing
+    for (int k = 0; k < 3; ++k) {
+      const Pose2 step{0.0, 0.0, 0.1 * k};
+      const Scan scan = world.scan(truth.compose(step), 1000000 + 100000 * k, &rng);
+      EXPECT_TRUE(store.offer(recorded.compose(step), truth.compose(step), scan, &verdicts));
+    }
+    DeltaMapperOptions o = testOptions();
+    o.local.unflagged_removal_depth_m = depth_m;
+    o.local.unflagged_addition_clearance_m = 0.0;
+    o.local.max_changed_structure_fraction = 1.0;
+    LocalDeltaMappingJob job(map.geometry(), o.grid, o.local, o.store.capacity, Pose2{});
+    EXPECT_TRUE(job.load(store, map).isOk());
+    EXPECT_TRUE(job.run().isOk());
+    return job.unflaggedSupportBeams();
+  };
+  const Pose2 truth{9.0, 10.0, M_PI / 2};
+  const Pose2 off{9.0, 10.2, M_PI / 2};                   // returns 0.2 m inside the block
+  EXPECT_GT(supportOf(without, truth, truth, 0.35), 30);  // the block left: deep beams
+  EXPECT_EQ(supportOf(without, truth, truth, 0.0), 0);    // the evidence disabled
+  EXPECT_EQ(supportOf(hall, truth, off, 0.35), 0);        // a pose error's overshoot
 }
 
 TEST(LocalDeltaMappingJobTest, MaxChangedStructureFractionOptionValidates) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "tests/core/merge/merge_test_maps.h"
 
@@ -29,6 +30,36 @@ TriStateGrid makeDelta(const Pose2& origin) {
     for (int x = 7; x < 10; ++x) setCell(&d, x, y, kUnk);
   }
   return d;
+}
+
+// With per-cell recency the merged cells take that value (times the scale) instead of 1: a
+// cell the episode saw only early is not made as fresh as one it saw last.
+TEST(DeltaMergeTest, RecencyGivesEachMergedCellItsOwnTimeMapValue) {
+  const GridGeometry g = mapGeometry();
+  OccupancyGrid map(g, OccupancyGridOptions{});
+  TimeMap time_map(g, TimeMapOptions{});
+  time_map.step(200.0);
+  const TriStateGrid delta = makeDelta({0.0, 0.0, 0.0});
+  const Pose2 T_map_delta{-1.0 + 20 * kRes, 2.0 + 10 * kRes, 0.0};
+  std::vector<float> recency(delta.cells.size());
+  for (std::size_t k = 0; k < recency.size(); ++k) {
+    recency[k] = static_cast<float>(0.5 + 0.05 * static_cast<double>(k % 10));  // by column
+  }
+  ASSERT_TRUE(mergeDeltaMap(delta, T_map_delta, &map, &time_map, &recency, 0.9).isOk());
+  for (int y = 10; y < 18; ++y) {
+    for (int x = 20; x < 30; ++x) {
+      if (getCell(delta, x - 20, y - 10) == kUnk) continue;
+      EXPECT_NEAR(time_map.value(g.linear({x, y})), 0.9 * (0.5 + 0.05 * (x - 20)), 1e-6)
+          << x << "," << y;
+    }
+  }
+  // A recency buffer of the wrong size, or a scale outside [0, 1], is refused untouched.
+  OccupancyGrid before = map;
+  std::vector<float> short_buffer(recency.size() - 1, 1.0f);
+  EXPECT_FALSE(mergeDeltaMap(delta, T_map_delta, &map, &time_map, &short_buffer).isOk());
+  EXPECT_FALSE(mergeDeltaMap(delta, T_map_delta, &map, &time_map, &recency, 1.5).isOk());
+  EXPECT_FALSE(mergeDeltaMap(delta, T_map_delta, &map, &time_map, &recency, std::nan("")).isOk());
+  EXPECT_EQ(map.data(), before.data());
 }
 
 TEST(DeltaMergeTest, KnownCellsReplaceTheMapAndRefreshTheTimeMap) {
