@@ -1,7 +1,8 @@
 # Issue #5 end-to-end check, one robot: the Fig. 4 warehouse, the forklift every 60 s for two
 # simulated hours. OUT/run-*/summary.yaml reports the changes the robot's laser saw, how many
-# were in its map correctly within 60 s (changes_mapped.csv), the map cells it changed where the
-# world never changed (false_changes; cells of a refilled slot that the map still shows empty are
+# were in its map correctly within 60 s (changes_mapped.csv; ..._laser_observed judges the
+# cells the laser's true rays saw instead of those its time-map says), the map cells it changed
+# where the world never changed (false_changes; cells of a refilled slot that the map still shows empty are
 # stale_cells), and its localization error (eq. 4). audit_r1.csv lists every local Δ-mapping job
 # and what its merge made right and wrong against the ground truth.
 # single-robot-static.yaml is the same run without map updating.

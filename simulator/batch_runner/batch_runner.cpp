@@ -12,6 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/grid/scan_insertion.h"
+#include "core/grid/time_map.h"
 #include "hal/files/map_png.h"
 #include "hal/files/ros_map.h"
 #include "hal/interfaces/clock.h"
@@ -66,6 +68,13 @@ struct SimRobot {
   std::unique_ptr<RobotBrain> brain;
   ChangeObserver observer;
   std::unique_ptr<ChangeMapScorer> scorer;  // seen changes in the map within the deadline
+  // The same verdict with "observed since the change" taken from the laser's true rays (a
+  // time-map traced at the true pose) instead of the robot's own time-map, which merges
+  // also write: a cross-check that the robot's beliefs do not choose the judged cells.
+  std::unique_ptr<core::TimeMap> laser_seen;
+  std::unique_ptr<core::ScanInserter> laser_seen_inserter;
+  std::unique_ptr<ChangeMapScorer> scorer_laser;
+  TimestampUs laser_seen_stamp_us = 0;
   core::Odometry last_odometry;
   std::FILE* csv = nullptr;
   std::vector<cv::Point2d> gt_trace;  // bounded: decimated when full (memory stays flat)
@@ -322,6 +331,8 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
     y << YAML::Key << "changes_scored" << YAML::Value << rr.changes_scored;
     y << YAML::Key << "changes_mapped_within_60s" << YAML::Value << rr.changes_mapped;
     y << YAML::Key << "changes_mapped_within_60s_strict" << YAML::Value << rr.changes_mapped_strict;
+    y << YAML::Key << "changes_mapped_within_60s_laser_observed" << YAML::Value
+      << rr.changes_mapped_laser_observed;
     y << YAML::Key << "map_cells_changed" << YAML::Value << rr.cells_changed;
     y << YAML::Key << "false_changes" << YAML::Value << rr.false_changes;
     y << YAML::Key << "false_change_ratio" << YAML::Value
@@ -375,6 +386,14 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     r->link = std::make_unique<RobotPeerLink>(&network, i, &now_us);
     r->scorer =
         std::make_unique<ChangeMapScorer>(kChangeDeadlineS, scenario.time_map.forgetting_time_s);
+    r->scorer_laser =
+        std::make_unique<ChangeMapScorer>(kChangeDeadlineS, scenario.time_map.forgetting_time_s);
+    core::TimeMapOptions seen_options = scenario.time_map;
+    seen_options.initial_value = 0.0;  // nothing observed yet
+    r->laser_seen = std::make_unique<core::TimeMap>(world.geometry(), seen_options);
+    core::ScanInsertionOptions seen_rays;
+    seen_rays.update_occupancy = false;
+    r->laser_seen_inserter = std::make_unique<core::ScanInserter>(world.geometry(), seen_rays);
     r->gt_trace.reserve(kMaxTracePoints + 1);
     r->est_trace.reserve(kMaxTracePoints + 1);
     r->last_pose = spec.start;
@@ -513,7 +532,13 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       }
       if (laser_due) {
         team.simulateScan(i, &scan);
-        r.observer.onScan(r.hw->drive->state().pose.compose(r.hw->laser->mount()), scan, now_us);
+        const core::Pose2 T_world_laser = r.hw->drive->state().pose.compose(r.hw->laser->mount());
+        r.observer.onScan(T_world_laser, scan, now_us);
+        if (r.laser_seen_stamp_us > 0) {
+          r.laser_seen->step(core::usToSeconds(now_us - r.laser_seen_stamp_us));
+        }
+        r.laser_seen_stamp_us = now_us;
+        r.laser_seen_inserter->insert(T_world_laser, scan, nullptr, r.laser_seen.get());
         r.laser_device.deliver(scan);
       }
       // 4. The robot's software: drain the HAL, run the brain, send its command back.
@@ -544,6 +569,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
           continue;
         rp->scorer->check(now_us, rp->observer.seenAt(), forklift.log(), world.geometry(),
                           world.truth(), *map, *time_map);
+        rp->scorer_laser->check(now_us, rp->observer.seenAt(), forklift.log(), world.geometry(),
+                                world.truth(), *map, *rp->laser_seen);
       }
     }
     if (step % accept_every == 0) scoreMaps(step);
@@ -652,6 +679,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     x.changes_scored = static_cast<int>(r->scorer->scores().size());
     x.changes_mapped = r->scorer->mappedCount();
     x.changes_mapped_strict = r->scorer->mappedStrictCount();
+    x.changes_mapped_laser_observed = r->scorer_laser->mappedCount();
     if (const core::OccupancyGrid* map = r->brain->map();
         map != nullptr && map->geometry().sameAs(world.geometry())) {
       const FalseChangeCount f =

@@ -24,7 +24,10 @@ struct RobotRunResult {
   int changes_seen = 0;     // the change altered enough beams of one scan (ChangeObserver)
   int changes_scored = 0;   // seen changes whose 60 s deadline passed within the run
   int changes_mapped = 0;   // ... that were in the map, correctly, by then (surfaces ±1 cell)
-  int changes_mapped_strict = 0;   // ... the same judged cell by cell
+  int changes_mapped_strict = 0;  // ... the same judged cell by cell
+  // ... the same, judging the cells the laser's true rays observed since the change rather
+  // than those the robot's time-map says it observed
+  int changes_mapped_laser_observed = 0;
   std::int64_t cells_changed = 0;  // map cells whose state differs from M0 at the end
   std::int64_t false_changes = 0;  // ... where the world never changed (see FalseChangeCount)
   std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end

@@ -438,6 +438,14 @@ TEST(BatchRunnerTest, DeltaMapperRobotWritesOneAuditRowPerJob) {
               merged_rows);
   EXPECT_EQ(rows, g_audit.jobs_run);
   EXPECT_EQ(csv.back(), '\n');
+  // The cross-check judged with the laser's true rays scores the same changes.
+  ASSERT_EQ(rr.robots.size(), 2u);
+  for (const RobotRunResult& x : rr.robots) {
+    std::printf("%s: scored %d, mapped %d, with laser-observed cells %d\n", x.name.c_str(),
+                x.changes_scored, x.changes_mapped, x.changes_mapped_laser_observed);
+    EXPECT_LE(x.changes_mapped_laser_observed, x.changes_scored);
+  }
+  EXPECT_GT(rr.robots[0].changes_mapped_laser_observed, 0);
   // The wander robot keeps no audit: no file for it.
   EXPECT_FALSE(std::filesystem::exists(out + "/audit_" + name1 + ".csv"));
   EXPECT_TRUE(std::filesystem::exists(out + "/robot_" + name1 + ".csv"));
