@@ -451,6 +451,28 @@ TEST(LocalDeltaMappingJobTest, EpisodeStoredAtShiftedPosesIsRefusedAsAPoseError)
   }
 }
 
+// Three scans from `truth`, turning 0.1 rad each (so the store keeps every one), stored at
+// `recorded` with the same detector verdicts, run as one job with `local` (the changed-structure
+// gate opened: these episodes look at nothing but the change).
+std::unique_ptr<LocalDeltaMappingJob> runTurningEpisode(
+    const World& world, const OccupancyGrid& map, const Pose2& truth, const Pose2& recorded,
+    const std::array<std::uint8_t, kMaxBeams>& verdicts, LocalDeltaMappingOptions local,
+    std::mt19937* rng) {
+  ScanStore store{ScanStoreOptions()};
+  for (int k = 0; k < 3; ++k) {
+    const Pose2 step{0.0, 0.0, 0.1 * k};
+    const Scan scan = world.scan(truth.compose(step), 1000000 + 100000 * k, rng);
+    EXPECT_TRUE(store.offer(recorded.compose(step), truth.compose(step), scan, &verdicts));
+  }
+  local.max_changed_structure_fraction = 1.0;
+  const DeltaMapperOptions o = testOptions();
+  auto job = std::make_unique<LocalDeltaMappingJob>(map.geometry(), o.grid, local, o.store.capacity,
+                                                    Pose2{});
+  EXPECT_TRUE(job->load(store, map).isOk());
+  EXPECT_TRUE(job->run().isOk());
+  return job;
+}
+
 TEST(LocalDeltaMappingJobTest, ShallowOvershootSupportsNoRemovalButARemovedBlockDoes) {
   // A 2 m x 2 m block at (8..10, 12..14) in the map. Beams straight up from x = 9 that the
   // detector called "longer" support a removal only when they ran deep into the block.
@@ -461,21 +483,11 @@ TEST(LocalDeltaMappingJobTest, ShallowOvershootSupportsNoRemovalButARemovedBlock
   std::mt19937 rng(9);
   auto supportOf = [&](const World& world, const Pose2& truth, const Pose2& recorded,
                        double min_depth_m) {
-    ScanStore store{ScanStoreOptions()};
     std::array<std::uint8_t, kMaxBeams> verdicts{};
     for (int b = 150; b <= 210; b += 2) verdicts[b] = 2;  // ±15° around straight up
-    for (int k = 0; k < 3; ++k) {
-      const Pose2 step{0.0, 0.0, 0.1 * k};  // turn a little so the store keeps each scan
-      const Scan scan = world.scan(truth.compose(step), 1000000 + 100000 * k, &rng);
-      EXPECT_TRUE(store.offer(recorded.compose(step), truth.compose(step), scan, &verdicts));
-    }
-    DeltaMapperOptions o = testOptions();
-    o.local.min_removal_depth_m = min_depth_m;
-    o.local.max_changed_structure_fraction = 1.0;
-    LocalDeltaMappingJob job(map.geometry(), o.grid, o.local, o.store.capacity, Pose2{});
-    EXPECT_TRUE(job.load(store, map).isOk());
-    EXPECT_TRUE(job.run().isOk());
-    return job.shallowBeams();
+    LocalDeltaMappingOptions local = testOptions().local;
+    local.min_removal_depth_m = min_depth_m;
+    return runTurningEpisode(world, map, truth, recorded, verdicts, local, &rng)->shallowBeams();
   };
   const Pose2 truth{9.0, 10.0, M_PI / 2};
   // The tracker 0.2 m off toward the block: the measured ranges put the returns 0.2 m inside it.
@@ -558,21 +570,12 @@ TEST(LocalDeltaMappingJobTest, UnflaggedBeamsSupportARemovalOnlyWhenTheyRunDeep)
   std::mt19937 rng(13);
   auto supportOf = [&](const World& world, const Pose2& truth, const Pose2& recorded,
                        double depth_m) {
-    ScanStore store{ScanStoreOptions()};
     const std::array<std::uint8_t, kMaxBeams> verdicts{};  // the detector flagged nothing
-    for (int k = 0; k < 3; ++k) {
-      const Pose2 step{0.0, 0.0, 0.1 * k};
-      const Scan scan = world.scan(truth.compose(step), 1000000 + 100000 * k, &rng);
-      EXPECT_TRUE(store.offer(recorded.compose(step), truth.compose(step), scan, &verdicts));
-    }
-    DeltaMapperOptions o = testOptions();
-    o.local.unflagged_removal_depth_m = depth_m;
-    o.local.unflagged_addition_clearance_m = 0.0;
-    o.local.max_changed_structure_fraction = 1.0;
-    LocalDeltaMappingJob job(map.geometry(), o.grid, o.local, o.store.capacity, Pose2{});
-    EXPECT_TRUE(job.load(store, map).isOk());
-    EXPECT_TRUE(job.run().isOk());
-    return job.unflaggedSupportBeams();
+    LocalDeltaMappingOptions local = testOptions().local;
+    local.unflagged_removal_depth_m = depth_m;
+    local.unflagged_addition_clearance_m = 0.0;
+    return runTurningEpisode(world, map, truth, recorded, verdicts, local, &rng)
+        ->unflaggedSupportBeams();
   };
   const Pose2 truth{9.0, 10.0, M_PI / 2};
   const Pose2 off{9.0, 10.2, M_PI / 2};                   // returns 0.2 m inside the block
