@@ -504,12 +504,8 @@ bool LocalDeltaMappingJob::skipToStructure(double x0, double y0, double x1, doub
     if (d <= 1) break;
     t += (d - 1) * res;
   }
-  if (t >= len) {
-    // Open space to the return: only the return's own cell is left to look at.
-    const CellIndex c = g.worldToCell(x1, y1);
-    if (!snapshotOccupied(c.cx, c.cy)) return false;
-    t = std::max(0.0, len - res);
-  }
+  // The last step's square covered the return too: open space all the way.
+  if (t >= len) return false;
   *sx = x0 + ux * t;
   *sy = y0 + uy * t;
   return true;

@@ -97,9 +97,9 @@ struct LocalDeltaMappingOptions {
   double unflagged_removal_depth_m = 0.35;
   double unflagged_addition_clearance_m = 0.35;
   // Beyond the paper: merged cells get the time-map value of their last observation in the
-  // episode rather than 1 (renderer.recency_forgetting_time_s, which DeltaMapper sets to the
-  // time-map's C_t): a slot the episode's early scans saw empty and a container then hid is not
-  // marked as freshly observed.
+  // episode rather than 1: a slot the episode's early scans saw empty and a container then hid
+  // is not marked as freshly observed. DeltaMapper::createJob turns it into
+  // renderer.recency_forgetting_time_s = the time-map's C_t, which is what the job reads.
   bool merge_recency = true;
   Status validate() const;
 };
@@ -190,9 +190,8 @@ class LocalDeltaMappingJob {
   bool accepted_ = false;
   std::string reason_;
 
-  bool useRecency() const {
-    return options_.merge_recency && options_.renderer.recency_forgetting_time_s > 0.0;
-  }
+  // The renderer keeps recency only when asked to (DeltaMapper does so for merge_recency).
+  bool useRecency() const { return options_.renderer.recency_forgetting_time_s > 0.0; }
   // True when the map snapshot is occupied under cell (cx, cy) of delta_ (the crop).
   bool snapshotOccupied(int cx, int cy) const;
   // State of the map snapshot under crop cell (cx, cy); unknown outside the map.
@@ -211,7 +210,8 @@ class LocalDeltaMappingJob {
   void computeSnapshotDistances();
   // Moves (x0, y0) along the segment to (x1, y1) (world) while it stays more than a cell from
   // every map-occupied cell; *sx, *sy receive where to start tracing. False when the whole
-  // segment, its end cell included, is clear of map-occupied cells.
+  // segment, its end cell included, is clear of map-occupied cells (each step stays inside a
+  // square the distance transform says is clear, and the last one covers the end).
   bool skipToStructure(double x0, double y0, double x1, double y1, double* sx, double* sy) const;
   static constexpr int kDistanceMarginCells = 16;
   std::vector<std::uint8_t> dist_free_, dist_occupied_;
