@@ -15,6 +15,7 @@
 #include "hal/lcm/channels.h"
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
+#include "simulator/world_server/truth_channels.h"
 #include "simulator/world_server/world_server.h"
 
 namespace {
@@ -63,6 +64,11 @@ int main(int argc, char** argv) {
                  "write world_truth.yaml (ROS map; deltamap-map png makes a picture), "
                  "world_initial.yaml, changes.csv (forklift log) "
                  "and robot_<name>_truth.csv here");
+  bool no_truth = false;
+  app.add_flag("--no-truth", no_truth,
+               "do not publish the simulator-only truth channels (<prefix>_R<id>_TRUTH: true "
+               "pose per scan; <prefix>_TRUTH_TILES: the ground-truth map) that monitors such "
+               "as deltamap-view score the team against");
   app.add_flag("--quiet", quiet, "no progress line on stderr");
   CLI11_PARSE(app, argc, argv);
 
@@ -74,6 +80,7 @@ int main(int argc, char** argv) {
   options.speed = speed;
   options.duration_s = duration_s < 0.0 ? scenario->duration_s : duration_s;
   options.progress = !quiet;
+  options.publish_truth = !no_truth;
   if (options.serial && !options.serial_dir.empty() && options.out_dir == options.serial_dir) {
     std::fprintf(stderr, "deltamap-world: --out and --serial-dir must differ\n");
     return 1;
@@ -120,6 +127,11 @@ int main(int argc, char** argv) {
     }
   }
   if (!options.serial) std::printf("clock %s\n", hal::simClockChannel(options.prefix).c_str());
+  if (!options.serial && options.publish_truth) {
+    std::printf("truth %s (per robot id), %s\n",
+                sim::simTruthPoseChannel(options.prefix, world.robotId(0)).c_str(),
+                sim::simTruthTilesChannel(options.prefix).c_str());
+  }
   std::fflush(stdout);
 
   struct sigaction action {};
@@ -139,12 +151,13 @@ int main(int argc, char** argv) {
   std::fprintf(stderr,
                "deltamap-world: %s after %.1f s simulated in %.1f s wall: %.1fx real time "
                "(asked %.1fx, slipped %.1f s); %llu scans, %llu odometry, %llu clock messages, "
-               "%llu publish errors, %d forklift changes\n",
+               "%llu truth poses, %llu publish errors, %d forklift changes\n",
                g_stop.load() ? "stopped by signal" : "done", stats.simulated_s, stats.wall_s,
                stats.achieved_speed, options.speed, stats.slipped_s,
                static_cast<unsigned long long>(stats.scans_published),
                static_cast<unsigned long long>(stats.odometry_published),
                static_cast<unsigned long long>(stats.clock_published),
+               static_cast<unsigned long long>(stats.truth_poses_published),
                static_cast<unsigned long long>(stats.publish_errors), stats.changes);
   for (int i = 0; i < world.robotCount() && !options.serial; ++i) {
     const sim::CommandStats c = world.commandStats(i);

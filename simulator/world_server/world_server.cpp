@@ -13,6 +13,7 @@
 #include "hal/lcm/channels.h"
 #include "hal/lcm/checked_decode.h"
 #include "hal/lcm/conversions.h"
+#include "simulator/world_server/truth_channels.h"
 
 namespace deltamap::sim {
 namespace {
@@ -140,6 +141,8 @@ struct WorldServer::Robot {
   deltamap::laser_scan_t scan_message{};
   deltamap::odometry_t odometry_message{};
   std::unique_ptr<hal::RawSubscription> command_subscription;
+  std::unique_ptr<hal::RawPublisher> truth_publisher;  // null unless publish_truth
+  deltamap::pose_t truth_message{};
   deltamap::velocity_command_t decoded{};  // LCM handle thread only
   hal::SeqTracker seq_from_robot;          // LCM handle thread only
   hal::SeqTracker seq_from_others;         // LCM handle thread only
@@ -252,6 +255,14 @@ Status WorldServer::setUp() {
           lcm_, hal::simRobotChannel(options_.prefix, r->id, hal::kSimScan), kScanBufferBytes);
       r->odometry_publisher = std::make_unique<hal::RawPublisher>(
           lcm_, hal::simRobotChannel(options_.prefix, r->id, hal::kSimOdom), kSmallBufferBytes);
+      if (options_.publish_truth) {
+        r->truth_publisher = std::make_unique<hal::RawPublisher>(
+            lcm_, simTruthPoseChannel(options_.prefix, r->id), kSmallBufferBytes);
+        r->truth_message.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
+        r->truth_message.header.sender_id = r->id;
+        r->truth_message.match_quality = 1.0f;
+        r->truth_message.tracking_state = deltamap::pose_t::TRACKING_OK;
+      }
       hal::reserveMessage(&r->scan_message);
       hal::reserveMessage(&r->decoded);
       r->scan_message.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
@@ -463,6 +474,20 @@ void WorldServer::serveRobot(int i) {
       ++stats_.scans_published;
     } else {
       ++stats_.publish_errors;
+    }
+    if (r.truth_publisher != nullptr) {
+      // The pose the scan was simulated from, with the scan's stamp (the robot's clock).
+      const core::Pose2& gt = hw.drive->state().pose;
+      r.truth_message.header.seq = r.truth_publisher->nextSeq();
+      r.truth_message.header.stamp_us = scan_.stamp_us;
+      r.truth_message.x_m = gt.x_m;
+      r.truth_message.y_m = gt.y_m;
+      r.truth_message.theta_rad = core::normalizeAngle(gt.theta_rad);
+      if (r.truth_publisher->publish(r.truth_message).isOk()) {
+        ++stats_.truth_poses_published;
+      } else {
+        ++stats_.publish_errors;
+      }
     }
   }
 }

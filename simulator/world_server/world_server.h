@@ -15,6 +15,7 @@
 #include "core/types/status.h"
 #include "deltamap/laser_scan_t.hpp"
 #include "deltamap/odometry_t.hpp"
+#include "deltamap/pose_t.hpp"
 #include "deltamap/sim_clock_t.hpp"
 #include "deltamap/velocity_command_t.hpp"
 #include "hal/interfaces/clock.h"
@@ -37,7 +38,9 @@ struct WorldServerOptions {
   bool serial = false;           // serve LMS200 / P2OS emulators on ptys instead of LCM
   std::string serial_dir;        // serial mode: symlinks <dir>/<robot>-laser, <dir>/<robot>-base
   std::string out_dir;           // ground-truth outputs (empty: none)
-  bool progress = false;         // progress line on stderr
+  // LCM mode: publish the simulator-only truth channels (truth_channels.h) for monitors.
+  bool publish_truth = true;
+  bool progress = false;  // progress line on stderr
   // Wall-clock lag beyond which the pacer stops trying to catch up (the time is counted as
   // slipped and the achieved real-time multiple reports it).
   double max_lag_s = 0.25;
@@ -61,6 +64,7 @@ struct WorldServerStats {
   std::uint64_t scans_published = 0;     // serial mode: scans handed to the LMS200 emulators
   std::uint64_t odometry_published = 0;  // serial mode: SIPs the P2OS emulators sent
   std::uint64_t clock_published = 0;
+  std::uint64_t truth_poses_published = 0;  // <prefix>_R<id>_TRUTH
   std::uint64_t publish_errors = 0;
   int changes = 0;
 };
@@ -109,7 +113,9 @@ class WorldRangeSource final : public Lms200RangeSource {
 // robot's HAL either over LCM (laser_scan_t, odometry_t stamped on the robot's simulated clock,
 // velocity_command_t in with a simulated-time watchdog, sim_clock_t for LcmClock) or, in serial
 // mode, through byte-exact LMS200 / P2OS emulators on ptys, so unchanged daemons run against
-// it. run() paces simulated time at `speed` times wall time; stepOnce() is the lockstep step.
+// it. In LCM mode it also publishes the ground truth a monitor scores the team against
+// (truth_channels.h): each robot's true pose per scan. run() paces simulated time at `speed`
+// times wall time; stepOnce() is the lockstep step.
 class WorldServer {
  public:
   // lcm is required for LCM mode (it must outlive the server; its handle loop is the caller's,

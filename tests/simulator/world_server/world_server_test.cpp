@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <sstream>
 #include <string>
@@ -23,10 +24,12 @@
 
 #include "hal/backends/backends.h"
 #include "hal/lcm/channels.h"
+#include "hal/lcm/checked_decode.h"
 #include "hal/lcm/lcm_clock.h"
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/world_server/team_world.h"
+#include "simulator/world_server/truth_channels.h"
 #include "tests/support/allocation_counter.h"
 
 extern char** environ;
@@ -187,6 +190,88 @@ TEST(WorldServerTest, ScansOdometryAndClockCarrySimulatedTime) {
   EXPECT_EQ(stats.steps, 123u);
   EXPECT_EQ(stats.scans_published, 2u * 12u);
   EXPECT_EQ(stats.publish_errors, 0u);
+}
+
+// Collects every decoded message of one channel (LCM handle thread), for the truth tests.
+template <typename T>
+struct Collector {
+  Collector(::lcm::LCM* lcm, const std::string& channel)
+      : subscription(lcm, channel, &Collector::onMessage, this) {}
+  static void onMessage(void* self, const std::uint8_t* data, std::size_t size) {
+    auto* c = static_cast<Collector*>(self);
+    T m;
+    const core::Status s = hal::checkedDecode(data, size, &m);
+    std::lock_guard<std::mutex> lock(c->mutex);
+    if (s.isOk()) {
+      c->messages.push_back(m);
+    } else {
+      ++c->refused;
+    }
+  }
+  std::vector<T> take() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages;
+  }
+  std::size_t count() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages.size();
+  }
+  std::mutex mutex;
+  std::vector<T> messages;
+  int refused = 0;
+  hal::RawSubscription subscription;
+};
+
+TEST(WorldServerTest, TruthPosePairsWithEachScanByItsStamp) {
+  Scenario scenario = demoScenario(2);
+  scenario.robots[1].clock_offset_s = 3.0;  // pairing must follow the robot's own clock
+  ::lcm::LCM lcm("memq://");
+  auto server = WorldServer::create(scenario, 1, WorldServerOptions(), &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  Collector<deltamap::laser_scan_t> scans(&lcm, hal::simRobotChannel("SIM", 2, hal::kSimScan));
+  Collector<deltamap::pose_t> truth(&lcm, simTruthPoseChannel("SIM", 2));
+  auto r2 = openLcmRobot(&lcm, 2, 2000);
+  ASSERT_TRUE(r2);
+  hal::LcmHandleThread handler(&lcm);
+  ASSERT_TRUE(r2->base->command(0.3, 0.3).isOk());  // the truth must follow a moving robot
+  ASSERT_TRUE(eventually([&] { return world.commandStats(1).link.accepted == 1; }));
+  // Record the true pose at each of r2's scan steps while stepping 2 s.
+  std::vector<core::Pose2> expected;
+  while (world.simulationTimeUs() < 2000000) {
+    world.stepOnce();
+    if (world.team().laserDue(1)) expected.push_back(world.truePose(1));
+  }
+  ASSERT_EQ(expected.size(), 20u);
+  ASSERT_TRUE(eventually([&] { return truth.count() == 20 && scans.count() == 20; }));
+  const auto poses = truth.take();
+  const auto laser = scans.take();
+  EXPECT_EQ(truth.refused, 0);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    EXPECT_EQ(poses[k].header.sender_id, 2);
+    EXPECT_EQ(poses[k].header.seq, static_cast<std::int64_t>(k));
+    EXPECT_EQ(poses[k].header.stamp_us, laser[k].header.stamp_us) << k;
+    EXPECT_DOUBLE_EQ(poses[k].x_m, expected[k].x_m) << k;
+    EXPECT_DOUBLE_EQ(poses[k].y_m, expected[k].y_m) << k;
+    EXPECT_NEAR(poses[k].theta_rad, core::normalizeAngle(expected[k].theta_rad), 1e-12) << k;
+    EXPECT_EQ(poses[k].tracking_state, +deltamap::pose_t::TRACKING_OK);
+  }
+  EXPECT_GT(poses.back().header.stamp_us, 3000000);  // r2's clock runs 3 s ahead
+  EXPECT_GT(std::hypot(poses.back().x_m - poses.front().x_m, poses.back().y_m - poses.front().y_m),
+            0.2);
+  EXPECT_EQ(world.stats().truth_poses_published, 40u);  // both robots, 10 Hz
+
+  // With publish_truth off nothing goes out on the truth channels.
+  WorldServerOptions quiet;
+  quiet.publish_truth = false;
+  quiet.prefix = "QUIET";
+  auto silent = WorldServer::create(scenario, 1, quiet, &lcm);
+  ASSERT_TRUE(silent.isOk());
+  Collector<deltamap::pose_t> none(&lcm, simTruthPoseChannel("QUIET", 1));
+  stepUntil(silent->get(), 1000000);
+  EXPECT_GT((*silent)->stats().scans_published, 0u);
+  EXPECT_EQ((*silent)->stats().truth_poses_published, 0u);
+  EXPECT_EQ(none.count(), 0u);
 }
 
 TEST(WorldServerTest, CommandedVelocityMovesTheRobotUntilTheWatchdogStopsIt) {
