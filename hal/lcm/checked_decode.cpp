@@ -260,6 +260,12 @@ core::Status validateMessage(const deltamap::map_tiles_t& m) {
   if (!s.isOk()) return s;
   s = validateGeometry(m.geometry);
   if (!s.isOk()) return s;
+  if (m.tracking_state < T::TRACKING_UNINITIALIZED || m.tracking_state > T::TRACKING_POOR) {
+    return invalid(type, "unknown tracking_state");
+  }
+  if (!(m.match_quality == -1.0f || (m.match_quality >= 0.0f && m.match_quality <= 1.0f))) {
+    return invalid(type, "match_quality not in [0, 1] or -1");
+  }
   if (m.tile_count < 0 || m.tile_count > T::MAX_TILES) return tooLarge(type, "tile_count");
   const int n = m.tile_count;
   if (!sized(m.tile_x, n) || !sized(m.tile_y, n) || !sized(m.width_cells, n) ||
@@ -275,37 +281,39 @@ core::Status validateMessage(const deltamap::map_tiles_t& m) {
   int payload_sum = 0;
   int payload_offset = 0;
   for (int i = 0; i < n; ++i) {
-    const std::string tile = "tile " + std::to_string(i);
+    // Built only on failure: validating a good batch allocates nothing.
+    const auto tile = [i] { return "tile " + std::to_string(i); };
     if (m.tile_x[i] < 0 || m.tile_x[i] >= tiles_x || m.tile_y[i] < 0 || m.tile_y[i] >= tiles_y) {
-      return invalid(type, tile + " outside the map");
+      return invalid(type, tile() + " outside the map");
     }
     const int width = std::min<int>(T::TILE_SIDE_CELLS,
                                     m.geometry.width_cells - m.tile_x[i] * T::TILE_SIDE_CELLS);
     const int height = std::min<int>(T::TILE_SIDE_CELLS,
                                      m.geometry.height_cells - m.tile_y[i] * T::TILE_SIDE_CELLS);
     if (m.width_cells[i] != width || m.height_cells[i] != height) {
-      return invalid(type, tile + " size does not match the map");
+      return invalid(type, tile() + " size does not match the map");
     }
-    if (m.version[i] < 1) return invalid(type, tile + " version < 1");
+    if (m.version[i] < 0) return invalid(type, tile() + " negative version");
     const int cells = width * height;
     const int raw_size = (cells + 3) / 4 + cells;
     const int size = m.payload_size[i];
-    if (size < 1 || size > T::MAX_TILE_PAYLOAD_BYTES) return invalid(type, tile + " payload_size");
+    if (size < 1 || size > T::MAX_TILE_PAYLOAD_BYTES)
+      return invalid(type, tile() + " payload_size");
     if (m.encoding[i] == T::ENCODING_RAW) {
-      if (size != raw_size) return invalid(type, tile + " raw payload_size != cells layout");
+      if (size != raw_size) return invalid(type, tile() + " raw payload_size != cells layout");
       if (payload_offset + size > m.payload_bytes) return invalid(type, "payload overrun");
       const std::uint8_t* occupancy = m.payload.data() + payload_offset;
       for (int k = 0; k < cells; ++k) {
         if (((occupancy[k / 4] >> (2 * (k % 4))) & 3) == 3) {
-          return invalid(type, tile + " invalid occupancy code 3");
+          return invalid(type, tile() + " invalid occupancy code 3");
         }
       }
     } else if (m.encoding[i] != T::ENCODING_ZLIB) {
-      return invalid(type, tile + " unknown encoding " + std::to_string(m.encoding[i]));
+      return invalid(type, tile() + " unknown encoding " + std::to_string(m.encoding[i]));
     }
     for (int j = 0; j < i; ++j) {
       if (m.tile_x[j] == m.tile_x[i] && m.tile_y[j] == m.tile_y[i]) {
-        return invalid(type, tile + " repeats an earlier tile");
+        return invalid(type, tile() + " repeats an earlier tile");
       }
     }
     payload_sum += size;
@@ -339,8 +347,12 @@ core::Status validateMessage(const deltamap::tile_digest_t& m) {
 core::Status validateMessage(const deltamap::tile_request_t& m) {
   using T = deltamap::tile_request_t;
   const char* type = T::getTypeName();
-  core::Status s = validateHeader(m.header);
+  // A robot, or a person's tool (a map mirror asking for what it lacks).
+  core::Status s = validateHeader(m.header, header_t::OPERATOR_ID);
   if (!s.isOk()) return s;
+  if (m.header.sender_id == header_t::WORLD_SERVER_ID) {
+    return invalid(type, "sender is the world server");
+  }
   if (!robotIdOk(m.target_id)) return invalid(type, "target_id out of range");
   if (m.tile_count < 1 || m.tile_count > T::MAX_TILES) return tooLarge(type, "tile_count");
   if (!sized(m.tile_index, m.tile_count)) return invalid(type, "tile_index size != tile_count");

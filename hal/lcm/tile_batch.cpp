@@ -10,9 +10,12 @@ TileBatchBuilder::TileBatchBuilder() {
 }
 
 void TileBatchBuilder::reset(const deltamap::header_t& header,
-                             const deltamap::map_geometry_t& geometry) {
+                             const deltamap::map_geometry_t& geometry, std::int8_t tracking_state,
+                             float match_quality) {
   message_.header = header;
   message_.geometry = geometry;
+  message_.tracking_state = tracking_state;
+  message_.match_quality = match_quality;
   message_.tile_count = 0;
   message_.tile_x.clear();
   message_.tile_y.clear();

@@ -27,8 +27,11 @@ struct TileEntry {
 class TileBatchBuilder {
  public:
   TileBatchBuilder();
-  // Starts an empty batch with this header and map geometry.
-  void reset(const deltamap::header_t& header, const deltamap::map_geometry_t& geometry);
+  // Starts an empty batch with this header, map geometry and sender tracking state
+  // (map_tiles_t::TRACKING_*, match quality in [0, 1] or -1).
+  void reset(const deltamap::header_t& header, const deltamap::map_geometry_t& geometry,
+             std::int8_t tracking_state = deltamap::map_tiles_t::TRACKING_UNINITIALIZED,
+             float match_quality = -1.0f);
   // Appends the tile when it fits; returns false and leaves the batch unchanged when the batch
   // is full or the payload size is outside 1..MAX_TILE_PAYLOAD_BYTES.
   bool add(const TileEntry& tile);
@@ -43,9 +46,9 @@ class TileBatchBuilder {
   int encoded_size_ = 0;
 };
 
-// Bytes a batch's fixed part takes (hash, header, geometry, the two counts), and each tile's
-// share of the parallel arrays besides its payload.
-constexpr int kTileBatchFixedBytes = 8 + 22 + 40 + 2 + 2;
+// Bytes a batch's fixed part takes (hash, header, geometry, tracking state and quality, the two
+// counts), and each tile's share of the parallel arrays besides its payload.
+constexpr int kTileBatchFixedBytes = 8 + 22 + 40 + 1 + 4 + 2 + 2;
 constexpr int kTileBatchPerTileBytes = 2 + 2 + 1 + 1 + 4 + 4 + 1 + 2;
 
 // Calls f(const TileEntry&) for each tile of a validated batch, payloads pointing into msg.

@@ -55,6 +55,67 @@ void fuzzCheckedDecodeAs(bool with_hash, const std::uint8_t* data, std::size_t s
   DELTAMAP_CHECK(third == bytes);
 }
 
+template <typename T>
+core::Status decodeAs(bool with_hash, const std::uint8_t* data, std::size_t size) {
+  std::vector<std::uint8_t> bytes;
+  if (with_hash) appendLcmHash<T>(&bytes);
+  bytes.insert(bytes.end(), data, data + size);
+  T msg;
+  return checkedDecode(bytes.data(), bytes.size(), &msg);
+}
+
+// Runs Body<T>::run(with_hash, data, size) for the type T the selector byte picks.
+template <template <typename> class Body, typename R>
+R dispatchFuzzSelector(const std::uint8_t* data, std::size_t size) {
+  const bool with_hash = (data[0] & 0x80) != 0;
+  const int type = (data[0] & 0x0F) % kFuzzLcmTypeCount;
+  ++data;
+  --size;
+  switch (type) {
+    case 0:
+      return Body<deltamap::map_tiles_t>::run(with_hash, data, size);
+    case 1:
+      return Body<deltamap::tile_digest_t>::run(with_hash, data, size);
+    case 2:
+      return Body<deltamap::tile_request_t>::run(with_hash, data, size);
+    case 3:
+      return Body<deltamap::pose_t>::run(with_hash, data, size);
+    case 4:
+      return Body<deltamap::laser_scan_t>::run(with_hash, data, size);
+    case 5:
+      return Body<deltamap::odometry_t>::run(with_hash, data, size);
+    case 6:
+      return Body<deltamap::velocity_command_t>::run(with_hash, data, size);
+    case 7:
+      return Body<deltamap::sim_clock_t>::run(with_hash, data, size);
+    case 8:
+      return Body<deltamap::robot_status_t>::run(with_hash, data, size);
+    case 9:
+      return Body<deltamap::auction_call_t>::run(with_hash, data, size);
+    case 10:
+      return Body<deltamap::bid_t>::run(with_hash, data, size);
+    case 11:
+      return Body<deltamap::award_t>::run(with_hash, data, size);
+    case 12:
+      return Body<deltamap::award_ack_t>::run(with_hash, data, size);
+    default:
+      return Body<deltamap::goal_t>::run(with_hash, data, size);
+  }
+}
+
+template <typename T>
+struct DecodeBody {
+  static core::Status run(bool with_hash, const std::uint8_t* data, std::size_t size) {
+    return decodeAs<T>(with_hash, data, size);
+  }
+};
+
+// Checked decoding of a seed (selector byte + message) as the type it names.
+inline core::Status fuzzSeedStatus(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return core::Status(core::StatusCode::kDataLoss, "empty seed");
+  return dispatchFuzzSelector<DecodeBody, core::Status>(data, size);
+}
+
 inline void fuzzCheckedDecode(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return;
   const bool with_hash = (data[0] & 0x80) != 0;

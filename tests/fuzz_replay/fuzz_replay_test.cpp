@@ -119,6 +119,15 @@ TEST(LcmCheckedDecodeFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
     runOnce(hal::fuzzCheckedDecode, std::string(seed.begin(), seed.end()));
   }
   const std::vector<Bytes> committed = corpusSeeds("lcm_checked_decode_fuzz");
+  // The committed seeds are messages of the current schema (right hash, lengths and schema
+  // version; some are refused later on purpose, e.g. a zero timeout): a schema change that
+  // left them stale would leave the fuzzer stuck at the hash or version check.
+  for (const Bytes& seed : committed) {
+    const core::Status s = hal::fuzzSeedStatus(seed.data(), seed.size());
+    EXPECT_TRUE(s.isOk() || (s.code() != core::StatusCode::kDataLoss &&
+                             s.message().find("schema_version") == std::string::npos))
+        << "stale committed seed: " << s.toString();
+  }
   seeds.insert(seeds.end(), committed.begin(), committed.end());
   EXPECT_GT(replay(seeds, 800, 3000, 300, false, 16, hal::fuzzCheckedDecode), 10000);
   // Random bodies behind a correct hash.

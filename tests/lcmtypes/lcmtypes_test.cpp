@@ -83,6 +83,8 @@ TEST(LcmTypesTest, MaximumContentTileFitsOneEthernetFrame) {
   std::cout << "map_tiles_t max content: " << encoded << " bytes encoded, " << datagram
             << " bytes UDP payload, " << datagram + kIpUdpHeaderBytes << " bytes IP packet\n";
   RecordProperty("map_tiles_max_encoded_bytes", encoded);
+  // lcmtypes/README.md's budget: 8 + 22 + 40 + 1 + 4 + 2 + 17 + 2 + 1280.
+  EXPECT_EQ(encoded, 1376);
 }
 
 TEST(LcmTypesTest, DigestAndRequestOfMaximumSizeFitOneEthernetFrame) {
@@ -122,8 +124,9 @@ TEST(LcmTypesTest, GeneratedDecodeRejectsAnotherTypesBytes) {
   EXPECT_NE(deltamap::pose_t::getHash(), deltamap::odometry_t::getHash());
 }
 
-TEST(LcmTypesTest, SchemaVersionIsOne) {
-  EXPECT_EQ(static_cast<int>(deltamap::header_t::SCHEMA_VERSION), 1);
+// Schema 2: map_tiles_t carries the sender's tracking state and match quality.
+TEST(LcmTypesTest, SchemaVersionIsTwo) {
+  EXPECT_EQ(static_cast<int>(deltamap::header_t::SCHEMA_VERSION), 2);
   EXPECT_EQ(sampleHeader(0, 0).schema_version,
             static_cast<int>(deltamap::header_t::SCHEMA_VERSION));
 }

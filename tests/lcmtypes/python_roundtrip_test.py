@@ -60,6 +60,8 @@ class PythonRoundTripTest(unittest.TestCase):
         g = m.geometry
         g.origin_x_m, g.origin_y_m, g.origin_yaw_rad, g.resolution_m = 0.0, 0.0, 0.0, 0.05
         g.width_cells, g.height_cells = 64, 64
+        m.tracking_state = deltamap.map_tiles_t.TRACKING_OK
+        m.match_quality = 0.5
         m.tile_count = 2
         m.tile_x, m.tile_y = [0, 1], [1, 1]
         m.width_cells, m.height_cells = [32, 32], [32, 32]
@@ -73,6 +75,8 @@ class PythonRoundTripTest(unittest.TestCase):
         out = deltamap.map_tiles_t.decode(data)
         self.assertEqual(list(out.tile_x), [0, 1])
         self.assertEqual(list(out.version), [3, 4])
+        self.assertEqual(out.tracking_state, deltamap.map_tiles_t.TRACKING_OK)
+        self.assertEqual(out.match_quality, 0.5)
         first = out.payload[: out.payload_size[0]]
         self.assertEqual(zlib.decompress(first), raw)
         self.assertEqual(as_int32(zlib.crc32(raw)), out.raw_crc32[0])

@@ -50,6 +50,8 @@ inline deltamap::map_tiles_t sampleMapTiles() {
   T m{};
   m.header = sampleHeader(3, 41);
   m.geometry = sampleGeometry();
+  m.tracking_state = T::TRACKING_OK;
+  m.match_quality = 0.75f;
   m.tile_count = 1;
   m.tile_x = {2};
   m.tile_y = {5};

@@ -14,3 +14,8 @@ deltamap_test(tile_batch_test
   SOURCES tile_batch_test.cpp
   DEPS deltamap_hal_lcm
   LABELS hal lcm)
+
+deltamap_test(tile_codec_test
+  SOURCES tile_codec_test.cpp
+  DEPS deltamap_hal_lcm deltamap_test_support ZLIB::ZLIB
+  LABELS hal lcm)

@@ -43,9 +43,10 @@ void writeI32(std::vector<std::uint8_t>* b, std::size_t offset, std::int64_t v) 
 }
 
 // Offsets of the length fields in the encoded samples, worked out by hand from the .lcm files
-// (hash 8, header_t 22, map_geometry_t 40 bytes), independently of the decoder's arithmetic.
+// (hash 8, header_t 22, map_geometry_t 40 bytes; map_tiles_t's tracking_state 1 and
+// match_quality 4), independently of the decoder's arithmetic.
 constexpr std::size_t kHeaderEnd = 8 + 22;
-constexpr std::size_t kTilesTileCount = kHeaderEnd + 40;
+constexpr std::size_t kTilesTileCount = kHeaderEnd + 40 + 1 + 4;
 constexpr std::size_t kTilesPayloadBytes = kTilesTileCount + 2 + 17;  // one tile
 constexpr std::size_t kDigestEntryCount = kHeaderEnd + 40 + 4 + 4;
 constexpr std::size_t kRequestTileCount = kHeaderEnd + 4;
@@ -219,7 +220,9 @@ bool refusedAsInvalid(const core::Status& s) {
 TEST(CheckedDecodeTest, RefusesWrongSchemaVersionAndSender) {
   using deltamap::testing::samplePose;
   EXPECT_TRUE(refusedAsInvalid(
-      decodeMutated(samplePose(), [](deltamap::pose_t* m) { m->header.schema_version = 2; })));
+      decodeMutated(samplePose(), [](deltamap::pose_t* m) {
+        m->header.schema_version = deltamap::header_t::SCHEMA_VERSION + 1;
+      })));
   EXPECT_TRUE(refusedAsInvalid(
       decodeMutated(samplePose(), [](deltamap::pose_t* m) { m->header.sender_id = 256; })));
   EXPECT_TRUE(refusedAsInvalid(
@@ -235,6 +238,16 @@ TEST(CheckedDecodeTest, RefusesWrongSchemaVersionAndSender) {
   EXPECT_TRUE(decodeMutated(deltamap::testing::sampleVelocityCommand(),
                             [](deltamap::velocity_command_t* m) { m->header.sender_id = -2; })
                   .isOk());
+  // A tool's map mirror asks for tiles as OPERATOR_ID; the world server never does.
+  EXPECT_TRUE(decodeMutated(deltamap::testing::sampleTileRequest(),
+                            [](deltamap::tile_request_t* m) { m->header.sender_id = -2; })
+                  .isOk());
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(deltamap::testing::sampleTileRequest(),
+                    [](deltamap::tile_request_t* m) { m->header.sender_id = -1; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(deltamap::testing::sampleMapTiles(),
+                    [](deltamap::map_tiles_t* m) { m->header.sender_id = -2; })));
 }
 
 TEST(CheckedDecodeTest, RefusesNonFinitePosesAndVelocities) {
@@ -277,7 +290,22 @@ TEST(CheckedDecodeTest, RefusesTilesThatDoNotFitTheMap) {
   EXPECT_TRUE(
       refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->tile_x[0] = 12; })));
   EXPECT_TRUE(
-      refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = 0; })));
+      refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = -1; })));
+  // Version 0 (the tile as the sender started) is valid since schema 2.
+  EXPECT_TRUE(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = 0; }).isOk());
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->tracking_state = 4; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->tracking_state = -1; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->match_quality = 1.01f; })));
+  EXPECT_TRUE(refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) {
+    m->match_quality = std::numeric_limits<float>::quiet_NaN();
+  })));
+  EXPECT_TRUE(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) {
+                m->tracking_state = map_tiles_t::TRACKING_POOR;
+                m->match_quality = -1.0f;
+              }).isOk());
   EXPECT_TRUE(refusedAsInvalid(
       decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->encoding[0] = 7; })));
   EXPECT_TRUE(refusedAsInvalid(

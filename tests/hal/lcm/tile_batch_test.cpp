@@ -53,7 +53,7 @@ TEST(TileBatchBuilderTest, FillsABatchUpToTheFrameBudgetAndNoFurther) {
     ++added;
     ASSERT_EQ(builder.encodedSize(), builder.message().getEncodedSize());
   }
-  // 74 + n * (17 + 90) <= 1400 -> n = 12.
+  // 79 + n * (17 + 90) <= 1400 -> n = 12.
   EXPECT_EQ(added, 12);
   EXPECT_LE(builder.encodedSize(), static_cast<int>(map_tiles_t::MAX_ENCODED_BYTES));
   EXPECT_EQ(builder.tileCount(), 12);
@@ -76,7 +76,7 @@ TEST(TileBatchBuilderTest, StopsAtMaxTilesForTinyTiles) {
 TEST(TileBatchBuilderTest, AFullRawTileFitsAloneAndASecondDoesNot) {
   const map_tiles_t sample = deltamap::testing::sampleMapTiles();
   TileBatchBuilder builder;
-  builder.reset(sample.header, sample.geometry);
+  builder.reset(sample.header, sample.geometry, sample.tracking_state, sample.match_quality);
   TileEntry raw;
   raw.tile_x = 2;
   raw.tile_y = 5;
