@@ -1,5 +1,6 @@
 #include "core/delta_mapper/delta_mapper.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace deltamap::core {
@@ -62,7 +63,9 @@ DeltaMapper::DeltaMapper(const DeltaMapperOptions& options, const OccupancyGrid&
       detector_(options.change, initial_map.geometry()),
       store_(options.store),
       dirty_tiles_(initial_map.geometry(), options.tile_size_cells),
-      lead_in_(static_cast<std::size_t>(options.lead_in_scans)) {
+      lead_in_(static_cast<std::size_t>(options.lead_in_scans)),
+      peer_state_before_(static_cast<std::size_t>(std::max(
+          options.tile_size_cells * options.tile_size_cells, initial_map.geometry().width()))) {
   map_.mutableData() = initial_map.data();
 }
 
@@ -226,15 +229,75 @@ Status DeltaMapper::applyJob(const LocalDeltaMappingJob& job) {
   return Status::ok();
 }
 
-Status DeltaMapper::onPeerTile(const PeerTile& tile) {
+Status DeltaMapper::onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome) {
+  PeerTileOutcome local;
+  PeerTileOutcome* out = outcome != nullptr ? outcome : &local;
+  *out = PeerTileOutcome();
   if (!options_.accept_peer_maps) return Status::ok();
-  auto changed = teamMergeTile(tile, &map_, &time_map_);
-  if (!changed.isOk()) {
+  const GridGeometry& g = map_.geometry();
+  if (tile.window.empty() || tile.window.x0 < 0 || tile.window.y0 < 0 ||
+      tile.window.x1 > g.width() || tile.window.y1 > g.height() || tile.log_odds == nullptr) {
+    // teamMergeTile gives the detailed error.
+    auto refused = teamMergeTile(tile, &map_, &time_map_);
     ++counters_.peer_tiles_rejected;
-    return changed.status();
+    return refused.isOk() ? invalidArgument("onPeerTile: bad tile") : refused.status();
+  }
+  // Rows are contiguous in the tile's buffers: merge in blocks that fit the reserved buffer.
+  const int width = tile.window.width();
+  const int rows_per_block =
+      std::max(1, static_cast<int>(peer_state_before_.size()) / std::max(1, width));
+  CellWindow changed{tile.window.x1, tile.window.y1, tile.window.x0, tile.window.y0};
+  for (int y = tile.window.y0; y < tile.window.y1; y += rows_per_block) {
+    const int y1 = std::min(tile.window.y1, y + rows_per_block);
+    if (Status s = mergePeerRows(tile, y, y1, out, &changed); !s.isOk()) {
+      ++counters_.peer_tiles_rejected;
+      return s;
+    }
   }
   ++counters_.peer_tiles_merged;
-  if (*changed > 0) refreshAfterMapChange(tile.window);
+  if (out->state_changes > 0) {
+    refreshAfterMapChange(changed);
+    dirty_tiles_.markWindow(changed);
+  }
+  return Status::ok();
+}
+
+Status DeltaMapper::mergePeerRows(const PeerTile& tile, int y0, int y1, PeerTileOutcome* out,
+                                  CellWindow* changed) {
+  const int map_width = map_.geometry().width();
+  const CellWindow& w = tile.window;
+  const int width = w.width();
+  const std::int64_t offset = static_cast<std::int64_t>(y0 - w.y0) * width;
+  PeerTile part = tile;
+  part.window = {w.x0, y0, w.x1, y1};
+  part.log_odds = tile.log_odds + offset;
+  if (tile.time_values != nullptr) part.time_values = tile.time_values + offset;
+  if (tile.time_quantized != nullptr) part.time_quantized = tile.time_quantized + offset;
+  std::size_t k = 0;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = w.x0; x < w.x1; ++x, ++k) {
+      peer_state_before_[k] =
+          static_cast<std::uint8_t>(map_.state(static_cast<std::int64_t>(y) * map_width + x));
+    }
+  }
+  auto taken = teamMergeTile(part, &map_, &time_map_);
+  if (!taken.isOk()) return taken.status();
+  out->cells_taken += *taken;
+  k = 0;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = w.x0; x < w.x1; ++x, ++k) {
+      const auto now = map_.state(static_cast<std::int64_t>(y) * map_width + x);
+      if (static_cast<std::uint8_t>(now) != peer_state_before_[k]) {
+        ++out->state_changes;
+        changed->x0 = std::min(changed->x0, x);
+        changed->y0 = std::min(changed->y0, y);
+        changed->x1 = std::max(changed->x1, x + 1);
+        changed->y1 = std::max(changed->y1, y + 1);
+      } else if (now != map_.stateOf(part.log_odds[k])) {
+        ++out->kept_disagreeing;
+      }
+    }
+  }
   return Status::ok();
 }
 

@@ -76,6 +76,15 @@ struct ScanOutcome {
   bool job_ready = false;
 };
 
+// What merging one peer tile did (DeltaMapper::onPeerTile), for the map exchange.
+struct PeerTileOutcome {
+  std::int64_t cells_taken = 0;    // cells whose log-odds or time value came from the peer
+  std::int64_t state_changes = 0;  // cells whose tri-state changed (the tiles are marked dirty)
+  // Cells where ours won the join and its tri-state differs from the peer's: the peer lacks
+  // what the team merge would give it.
+  std::int64_t kept_disagreeing = 0;
+};
+
 // The paper's Algorithm 1 as a pure state machine. Events in (onOdometry, onScan, onPeerTile),
 // outputs out (map, time-map, dirty tiles to dispatch, pose). Nothing here reads a clock or a
 // socket: time comes with the events, so every behaviour replays in a unit test.
@@ -99,8 +108,12 @@ class DeltaMapper {
   void onOdometry(const Odometry& odometry);
   // One laser scan: predict, correct, update the time-map, run Δ-awareness, store. No allocation.
   ScanOutcome onScan(const Scan& scan);
-  // A peer's tile (paper §3.1 mergeMap): cell-wise, keep the peer's cell where T' > T.
-  Status onPeerTile(const PeerTile& tile);
+  // A peer's tile (paper §3.1 mergeMap): cell-wise, keep the peer's cell where T' > T. Cells
+  // whose tri-state changed refresh the likelihood field and mark their tiles dirty (a new
+  // version, to forward); changes of time values or log-odds alone do not (two robots would
+  // otherwise send each other the same tile forever). The window may be any size inside the
+  // map. Allocates nothing. Does nothing when accept_peer_maps is off.
+  Status onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome = nullptr);
 
   DeltaMapperPhase phase() const { return phase_; }
   // Moves the stored episode and a snapshot of the map into `job` (allocated once by
@@ -153,6 +166,11 @@ class DeltaMapper {
   bool was_changing_ = false;
   // Stores the lead-in ring, oldest first, and empties it.
   void storeLeadIn();
+  // Merges rows [y0, y1) of a peer tile (a contiguous part of its buffers) into the map.
+  Status mergePeerRows(const PeerTile& tile, int y0, int y1, PeerTileOutcome* outcome,
+                       CellWindow* changed);
+  // Tri-state of the cells of a peer tile before its merge (reserved: one tile row block).
+  std::vector<std::uint8_t> peer_state_before_;
 };
 
 }  // namespace deltamap::core

@@ -317,6 +317,81 @@ TEST_F(DeltaMapperTest, PeerTilesMergeByTimeMap) {
   EXPECT_EQ(mapper.counters().peer_tiles_rejected, 1u);
 }
 
+// The map exchange forwards what a peer merge changed: onPeerTile reports tri-state changes,
+// marks their tiles dirty (a new version), and leaves time-only changes alone (two robots would
+// otherwise resend the same tile forever).
+TEST_F(DeltaMapperTest, PeerTileOutcomeMarksOnlyTriStateChangesDirty) {
+  World world;
+  DeltaMapperOptions o = testOptions();
+  o.time_map.initial_value = 0.5;  // our cells are older than the peer's
+  auto created = DeltaMapper::create(o, world.grid());
+  ASSERT_TRUE(created.isOk());
+  DeltaMapper& mapper = **created;
+  const GridGeometry& g = mapper.map().geometry();
+  // The peer says: cells [66,76) x [180,190) are occupied (they are free in our map), and
+  // [76,96) x [180,190) free (as ours), both observed more recently than ours.
+  std::vector<std::int16_t> log_odds(30 * 10, o.grid.clamp_min);
+  std::vector<std::uint8_t> times(30 * 10, 255);
+  for (int y = 0; y < 10; ++y) {
+    for (int x = 0; x < 10; ++x) log_odds[static_cast<std::size_t>(y * 30 + x)] = o.grid.clamp_max;
+  }
+  PeerTile tile;
+  tile.window = {66, 180, 96, 190};
+  tile.log_odds = log_odds.data();
+  tile.time_quantized = times.data();
+  ASSERT_EQ(mapper.map().state(g.linear({70, 185})), CellState::kFree);
+  PeerTileOutcome outcome;
+  ASSERT_TRUE(mapper.onPeerTile(tile, &outcome).isOk());
+  EXPECT_EQ(outcome.state_changes, 100);
+  EXPECT_EQ(outcome.cells_taken, 300);
+  EXPECT_EQ(outcome.kept_disagreeing, 0);
+  EXPECT_EQ(mapper.map().state(g.linear({70, 185})), CellState::kOccupied);
+  // Only the tile holding the changed cells (32-cell tiles: tile (2, 5)) is dirty, version 1.
+  const DirtyTiles& dirty = mapper.dirtyTiles();
+  EXPECT_EQ(dirty.dirtyCount(), 1);
+  const int changed_tile = 5 * dirty.tilesX() + 2;
+  EXPECT_TRUE(dirty.isDirty(changed_tile));
+  EXPECT_EQ(dirty.version(changed_tile), 1u);
+  mapper.mutableDirtyTiles().clearDirty();
+  // The same tile again: nothing changes, nothing is dirty (idempotent).
+  ASSERT_TRUE(mapper.onPeerTile(tile, &outcome).isOk());
+  EXPECT_EQ(outcome.state_changes, 0);
+  EXPECT_EQ(mapper.dirtyTiles().dirtyCount(), 0);
+  // Same tri-state, newer time values: cells are taken, but no tile is dirty.
+  std::vector<std::int16_t> free_lo(30 * 10, o.grid.clamp_min);
+  std::vector<double> fresher(30 * 10, 1.0);
+  PeerTile time_only;
+  time_only.window = {200, 200, 230, 210};
+  time_only.log_odds = free_lo.data();
+  time_only.time_values = fresher.data();
+  ASSERT_EQ(mapper.map().state(g.linear({210, 205})), CellState::kFree);
+  ASSERT_TRUE(mapper.onPeerTile(time_only, &outcome).isOk());
+  EXPECT_GT(outcome.cells_taken, 0);
+  EXPECT_EQ(outcome.state_changes, 0);
+  EXPECT_EQ(mapper.dirtyTiles().dirtyCount(), 0);
+  // An older peer saying "unknown" where we know: ours wins, and the peer lacks it.
+  std::vector<std::int16_t> unknown(30 * 10, 0);
+  std::vector<std::uint8_t> old_times(30 * 10, 10);
+  PeerTile stale;
+  stale.window = {66, 180, 96, 190};
+  stale.log_odds = unknown.data();
+  stale.time_quantized = old_times.data();
+  ASSERT_TRUE(mapper.onPeerTile(stale, &outcome).isOk());
+  EXPECT_EQ(outcome.cells_taken, 0);
+  EXPECT_EQ(outcome.kept_disagreeing, 300);
+  // A window wider than a tile row block (the whole map width) merges in blocks.
+  std::vector<std::int16_t> row(400 * 3, o.grid.clamp_max);
+  std::vector<std::uint8_t> row_times(400 * 3, 255);
+  PeerTile wide;
+  wide.window = {0, 300, 400, 303};
+  wide.log_odds = row.data();
+  wide.time_quantized = row_times.data();
+  ASSERT_TRUE(mapper.onPeerTile(wide, &outcome).isOk());
+  EXPECT_EQ(outcome.cells_taken, 1200);
+  EXPECT_EQ(mapper.map().state(g.linear({399, 302})), CellState::kOccupied);
+  EXPECT_EQ(mapper.dirtyTiles().dirtyCount(), 13);  // one row of 13 tiles
+}
+
 // ---------------------------------------------------------------------------------------------
 // Local Δ-mapping jobs on episodes built directly: scans cast in the world from the true poses,
 // stored at the poses the tracker had (the truth composed with `tracker_error`), with the
