@@ -6,7 +6,7 @@ deltamap_library(deltamap_simulator_team_world
   PUBLIC_DEPS deltamap_simulator_world deltamap_simulator_dynamics deltamap_simulator_sensors
               deltamap_simulator_sim_hal deltamap_hal_files deltamap_core_grid yaml-cpp)
 deltamap_library(deltamap_simulator_world_server
-  SOURCES world_server.cpp
+  SOURCES world_server.cpp truth_tiles.cpp
   PUBLIC_DEPS deltamap_simulator_team_world deltamap_simulator_batch_runner
               deltamap_simulator_devices deltamap_hal_lcm deltamap_hal_serial Threads::Threads)
 deltamap_executable(deltamap-world

@@ -61,14 +61,21 @@ int main(int argc, char** argv) {
   app.add_option("--serial-dir", options.serial_dir,
                  "with --serial: symlinks <dir>/<robot>-laser and <dir>/<robot>-base to the ptys");
   app.add_option("--out", options.out_dir,
-                 "write world_truth.yaml (ROS map; deltamap-map png makes a picture), "
-                 "world_initial.yaml, changes.csv (forklift log) "
-                 "and robot_<name>_truth.csv here");
+                 "write world_initial.yaml (the world at t = 0, the robots' prior map: at "
+                 "start), and at the end world_truth.yaml (ROS map; deltamap-map png makes a "
+                 "picture), changes.csv (forklift log) and robot_<name>_truth.csv here");
   bool no_truth = false;
   app.add_flag("--no-truth", no_truth,
                "do not publish the simulator-only truth channels (<prefix>_R<id>_TRUTH: true "
                "pose per scan; <prefix>_TRUTH_TILES: the ground-truth map) that monitors such "
                "as deltamap-view score the team against");
+  app.add_option("--truth-refresh", options.truth_refresh_period_s,
+                 "simulated seconds between whole ground-truth map refreshes on "
+                 "<prefix>_TRUTH_TILES (changed tiles go out at once)")
+      ->capture_default_str();
+  app.add_option("--progress-period", options.progress_period_s,
+                 "wall seconds between progress lines (0: 0.5 on a terminal, else 10)")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress line on stderr");
   CLI11_PARSE(app, argc, argv);
 
@@ -151,13 +158,15 @@ int main(int argc, char** argv) {
   std::fprintf(stderr,
                "deltamap-world: %s after %.1f s simulated in %.1f s wall: %.1fx real time "
                "(asked %.1fx, slipped %.1f s); %llu scans, %llu odometry, %llu clock messages, "
-               "%llu truth poses, %llu publish errors, %d forklift changes\n",
+               "%llu truth poses, %llu truth tile batches, %llu publish errors, %d forklift "
+               "changes\n",
                g_stop.load() ? "stopped by signal" : "done", stats.simulated_s, stats.wall_s,
                stats.achieved_speed, options.speed, stats.slipped_s,
                static_cast<unsigned long long>(stats.scans_published),
                static_cast<unsigned long long>(stats.odometry_published),
                static_cast<unsigned long long>(stats.clock_published),
                static_cast<unsigned long long>(stats.truth_poses_published),
+               static_cast<unsigned long long>(stats.truth_tile_batches),
                static_cast<unsigned long long>(stats.publish_errors), stats.changes);
   for (int i = 0; i < world.robotCount() && !options.serial; ++i) {
     const sim::CommandStats c = world.commandStats(i);

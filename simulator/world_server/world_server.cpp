@@ -55,6 +55,13 @@ Status WorldServerOptions::validate() const {
   if (!(std::isfinite(max_lag_s) && max_lag_s > 0.0)) {
     return core::invalidArgument("max lag must be > 0 s");
   }
+  if (!(std::isfinite(progress_period_s) && progress_period_s >= 0.0)) {
+    return core::invalidArgument("progress period must be >= 0 s");
+  }
+  if (!(std::isfinite(truth_refresh_period_s) && truth_refresh_period_s > 0.0 &&
+        truth_refresh_period_s <= 3600.0)) {
+    return core::invalidArgument("truth refresh period must be in (0, 3600] s");
+  }
   return Status::ok();
 }
 
@@ -250,6 +257,11 @@ Status WorldServer::setUp() {
         lcm_, hal::simClockChannel(options_.prefix), kSmallBufferBytes);
     clock_message_.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
     clock_message_.header.sender_id = deltamap::header_t::WORLD_SERVER_ID;
+    if (options_.publish_truth) {
+      truth_tiles_ = std::make_unique<TruthTilePublisher>(
+          lcm_, simTruthTilesChannel(options_.prefix), team_->world().geometry());
+      truth_refresh_every_ = stepsOf(options_.truth_refresh_period_s, dt);
+    }
     for (auto& r : robots_) {
       r->scan_publisher = std::make_unique<hal::RawPublisher>(
           lcm_, hal::simRobotChannel(options_.prefix, r->id, hal::kSimScan), kScanBufferBytes);
@@ -326,6 +338,12 @@ Status WorldServer::openOutputs() {
   std::error_code ec;
   std::filesystem::create_directories(options_.out_dir, ec);
   if (ec) return ioError("cannot create " + options_.out_dir + ": " + ec.message());
+  // The world at t = 0 (the robots' prior map M0) at once, so robots can be started on it.
+  if (Status s = hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
+                                 core::toProbabilityGrid(team_->initialTruth()));
+      !s) {
+    return s;
+  }
   for (auto& r : robots_) {
     const std::string path = options_.out_dir + "/robot_" + robotName(r->index) + "_truth.csv";
     r->csv = std::fopen(path.c_str(), "wb");
@@ -508,14 +526,29 @@ void WorldServer::record() {
 void WorldServer::stepOnce() {
   applyCommands();
   MapChange change;
-  team_->step(&change);
+  const bool changed = team_->step(&change);
+  std::uint64_t truth_batches = 0, truth_errors = 0;
   if (team_->stepCount() % clock_every_ == 0) publishClock(real_time_factor_);
+  if (truth_tiles_ != nullptr) {
+    if (changed) truth_tiles_->markChanged(team_->world().slotWindow(change.slot));
+    // The whole truth on the first step and every refresh period, the changed tiles at once.
+    const bool all = team_->stepCount() == 1 || team_->stepCount() % truth_refresh_every_ == 0;
+    if (all || changed) {
+      truth_batches = static_cast<std::uint64_t>(
+          truth_tiles_->publish(team_->world().truth(), team_->nowUs(), all));
+      truth_errors = truth_tiles_->errors() - truth_errors_seen_;
+      truth_errors_seen_ = truth_tiles_->errors();
+    }
+  }
   for (int i = 0; i < robotCount(); ++i) serveRobot(i);
   if (team_->stepCount() % record_every_ == 0) record();
   sim_us_.store(team_->nowUs(), std::memory_order_release);
   std::lock_guard<std::mutex> lock(poses_mutex_);
   for (int i = 0; i < robotCount(); ++i) poses_[i] = team_->robot(i).drive->state().pose;
   ++stats_.steps;
+  stats_.truth_tile_batches += truth_batches;
+  if (truth_tiles_ != nullptr) stats_.truth_tile_bytes = truth_tiles_->bytes();
+  stats_.publish_errors += truth_errors;
   stats_.simulated_s = core::usToSeconds(team_->nowUs());
   stats_.changes = static_cast<int>(team_->forklift().log().size());
 }
@@ -566,7 +599,11 @@ Status WorldServer::run(const std::atomic<bool>* stop) {
       stats_.slipped_s = slipped_s;
       stats_.achieved_speed = stats_.wall_s > 0.0 ? stats_.simulated_s / stats_.wall_s : 0.0;
     }
-    if (options_.progress && now_wall_us - last_progress_us_ >= (tty_ ? 500000 : 10000000)) {
+    const TimestampUs progress_every_us = options_.progress_period_s > 0.0
+                                              ? core::secondsToUs(options_.progress_period_s)
+                                          : tty_ ? 500000
+                                                 : 10000000;
+    if (options_.progress && now_wall_us - last_progress_us_ >= progress_every_us) {
       last_progress_us_ = now_wall_us;
       printProgress(false);
     }
@@ -620,9 +657,7 @@ Status WorldServer::writeOutputs() {
   const bool written = std::fwrite(changes.data(), 1, changes.size(), f) == changes.size();
   if (std::fclose(f) != 0 || !written) return ioError("cannot write " + changes_path);
   const core::ProbabilityGrid truth = core::toProbabilityGrid(team_->world().truth());
-  if (Status s = hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth); !s) return s;
-  return hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
-                         core::toProbabilityGrid(team_->initialTruth()));
+  return hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth);
 }
 
 }  // namespace deltamap::sim

@@ -25,6 +25,7 @@
 #include "simulator/devices/lms200_emulator.h"
 #include "simulator/devices/p2os_emulator.h"
 #include "simulator/world_server/team_world.h"
+#include "simulator/world_server/truth_tiles.h"
 
 namespace deltamap::sim {
 
@@ -40,7 +41,10 @@ struct WorldServerOptions {
   std::string out_dir;           // ground-truth outputs (empty: none)
   // LCM mode: publish the simulator-only truth channels (truth_channels.h) for monitors.
   bool publish_truth = true;
-  bool progress = false;  // progress line on stderr
+  double truth_refresh_period_s = 5.0;  // simulated seconds between whole-truth tile refreshes
+  bool progress = false;                // progress line on stderr
+  // Wall seconds between progress lines; 0: 0.5 s on a terminal (one line, redrawn), else 10 s.
+  double progress_period_s = 0.0;
   // Wall-clock lag beyond which the pacer stops trying to catch up (the time is counted as
   // slipped and the achieved real-time multiple reports it).
   double max_lag_s = 0.25;
@@ -65,6 +69,8 @@ struct WorldServerStats {
   std::uint64_t odometry_published = 0;  // serial mode: SIPs the P2OS emulators sent
   std::uint64_t clock_published = 0;
   std::uint64_t truth_poses_published = 0;  // <prefix>_R<id>_TRUTH
+  std::uint64_t truth_tile_batches = 0;     // <prefix>_TRUTH_TILES
+  std::uint64_t truth_tile_bytes = 0;       // their encoded bytes
   std::uint64_t publish_errors = 0;
   int changes = 0;
 };
@@ -114,8 +120,9 @@ class WorldRangeSource final : public Lms200RangeSource {
 // velocity_command_t in with a simulated-time watchdog, sim_clock_t for LcmClock) or, in serial
 // mode, through byte-exact LMS200 / P2OS emulators on ptys, so unchanged daemons run against
 // it. In LCM mode it also publishes the ground truth a monitor scores the team against
-// (truth_channels.h): each robot's true pose per scan. run() paces simulated time at `speed`
-// times wall time; stepOnce() is the lockstep step.
+// (truth_channels.h): each robot's true pose per scan, and the true map as tiles (the changed
+// ones at each forklift change, all of them every truth refresh period). run() paces simulated
+// time at `speed` times wall time; stepOnce() is the lockstep step.
 class WorldServer {
  public:
   // lcm is required for LCM mode (it must outlive the server; its handle loop is the caller's,
@@ -133,9 +140,10 @@ class WorldServer {
   core::Status run(const std::atomic<bool>* stop);
   // One physics step without pacing: commands in, physics, forklift, clock, odometry, scans out.
   void stepOnce();
-  // Writes the ground-truth outputs into out_dir (no-op when empty): world_truth.yaml/.pgm (now),
-  // world_initial.yaml/.pgm, changes.csv (the forklift's log); the per-robot
-  // robot_<name>_truth.csv rows are written while running.
+  // Writes the ground-truth outputs into out_dir (no-op when empty): world_truth.yaml/.pgm (now)
+  // and changes.csv (the forklift's log). world_initial.yaml/.pgm (the world at t = 0, the
+  // robots' prior map) is written by create(), and the per-robot robot_<name>_truth.csv rows
+  // while running.
   core::Status writeOutputs();
 
   int robotCount() const { return team_->robotCount(); }
@@ -171,6 +179,9 @@ class WorldServer {
   ::lcm::LCM* lcm_;
   std::vector<std::unique_ptr<Robot>> robots_;
   std::unique_ptr<hal::RawPublisher> clock_publisher_;
+  std::unique_ptr<TruthTilePublisher> truth_tiles_;  // null unless LCM mode and publish_truth
+  std::int64_t truth_refresh_every_ = 1;
+  std::uint64_t truth_errors_seen_ = 0;
   deltamap::sim_clock_t clock_message_{};
   core::Scan scan_;
   std::int64_t clock_every_ = 1;

@@ -274,6 +274,123 @@ TEST(WorldServerTest, TruthPosePairsWithEachScanByItsStamp) {
   EXPECT_EQ(none.count(), 0u);
 }
 
+// Raw truth batches (their checked decoding is under test).
+struct RawCollector {
+  RawCollector(::lcm::LCM* lcm, const std::string& channel)
+      : subscription(lcm, channel, &RawCollector::onMessage, this) {}
+  static void onMessage(void* self, const std::uint8_t* data, std::size_t size) {
+    auto* c = static_cast<RawCollector*>(self);
+    std::lock_guard<std::mutex> lock(c->mutex);
+    c->messages.emplace_back(data, data + size);
+  }
+  std::vector<std::vector<std::uint8_t>> take() {
+    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<std::vector<std::uint8_t>> out;
+    out.swap(messages);
+    return out;
+  }
+  std::mutex mutex;
+  std::vector<std::vector<std::uint8_t>> messages;
+  hal::RawSubscription subscription;
+};
+
+TEST(WorldServerTest, TruthTilesCarryTheWholeTruthThenEachForkliftChange) {
+  Scenario scenario = demoScenario(1);
+  scenario.forklift.start_s = 2.0;  // first change at 2 s, then every 30 s
+  ::lcm::LCM lcm("memq://");
+  WorldServerOptions options;
+  options.truth_refresh_period_s = 10.0;
+  auto server = WorldServer::create(scenario, 3, options, &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  RawCollector raw(&lcm, simTruthTilesChannel("SIM"));
+  hal::LcmHandleThread handler(&lcm);
+  TruthMapMirror mirror;
+  std::vector<std::uint8_t> scratch;
+  deltamap::map_tiles_t batch;
+  int batches = 0;
+  // Applies what arrived; returns the tiles of the batches taken, by linear index.
+  auto drain = [&] {
+    std::vector<int> tiles;
+    for (const auto& bytes : raw.take()) {
+      const core::Status s = checkedDecodeTruthTiles(bytes.data(), bytes.size(), &batch, &scratch);
+      EXPECT_TRUE(s.isOk()) << s.toString();
+      if (!s.isOk()) continue;
+      EXPECT_EQ(batch.header.sender_id, +deltamap::header_t::WORLD_SERVER_ID);
+      EXPECT_EQ(batch.header.seq, batches);
+      EXPECT_LE(batch.getEncodedSize(), +deltamap::map_tiles_t::MAX_ENCODED_BYTES);
+      ++batches;
+      EXPECT_TRUE(mirror.apply(batch).isOk());
+      for (int i = 0; i < batch.tile_count; ++i) {
+        tiles.push_back(batch.tile_y[i] * hal::tilesAlong(batch.geometry.width_cells) +
+                        batch.tile_x[i]);
+      }
+    }
+    return tiles;
+  };
+  std::vector<std::uint8_t> first_batch;
+  world.stepOnce();  // the first step sends the whole truth
+  ASSERT_TRUE(eventually([&] {
+    std::lock_guard<std::mutex> lock(raw.mutex);
+    if (!raw.messages.empty()) first_batch = raw.messages.front();
+    return !first_batch.empty();
+  }));
+  stepUntil(&world, 1000000);
+  ASSERT_TRUE(eventually([&] {
+    drain();
+    return mirror.hasGeometry() && mirror.tilesReceived() == mirror.tileCount();
+  })) << mirror.tilesReceived();
+  const core::TriStateGrid& truth = world.team().world().truth();
+  std::printf("[ figure ] whole truth: %d tiles in %llu batches, %llu bytes\n", mirror.tileCount(),
+              static_cast<unsigned long long>(world.stats().truth_tile_batches),
+              static_cast<unsigned long long>(world.stats().truth_tile_bytes));
+  EXPECT_TRUE(mirror.grid().geometry.sameAs(truth.geometry));
+  EXPECT_EQ(mirror.grid().cells, truth.cells);
+  const core::TriStateGrid before = truth;
+  // The change at 2 s: only the tiles it touched go out, with version 1, and the mirror holds
+  // the new truth cell for cell.
+  stepUntil(&world, 2100000);
+  ASSERT_EQ(world.stats().changes, 1);
+  std::vector<int> sent;
+  ASSERT_TRUE(eventually([&] {
+    for (int t : drain()) sent.push_back(t);
+    return !sent.empty();
+  }));
+  EXPECT_EQ(mirror.grid().cells, truth.cells);
+  EXPECT_NE(before.cells, truth.cells);
+  const core::CellWindow slot =
+      world.team().world().slotWindow(world.team().forklift().log()[0].slot);
+  for (int t : sent) {
+    const int tx = t % hal::tilesAlong(truth.geometry.width());
+    const int ty = t / hal::tilesAlong(truth.geometry.width());
+    EXPECT_TRUE(tx * 32 < slot.x1 && (tx + 1) * 32 > slot.x0 && ty * 32 < slot.y1 &&
+                (ty + 1) * 32 > slot.y0)
+        << "tile " << t << " outside the changed slot";
+  }
+  EXPECT_LE(sent.size(), 9u);  // a container of a few metres spans a few 1.6 m tiles
+  // Garbage, a truncated batch and the same batch from a robot are refused by the truth decoder.
+  std::vector<std::uint8_t> garbage(40, 0xA5);
+  EXPECT_FALSE(checkedDecodeTruthTiles(garbage.data(), garbage.size(), &batch, &scratch).isOk());
+  EXPECT_FALSE(
+      checkedDecodeTruthTiles(first_batch.data(), first_batch.size() - 3, &batch, &scratch).isOk());
+  std::vector<std::uint8_t> robot_batch = first_batch;
+  robot_batch[10] = robot_batch[11] = robot_batch[12] = 0;
+  robot_batch[13] = 1;
+  EXPECT_FALSE(
+      checkedDecodeTruthTiles(robot_batch.data(), robot_batch.size(), &batch, &scratch).isOk());
+  EXPECT_TRUE(
+      checkedDecodeTruthTiles(first_batch.data(), first_batch.size(), &batch, &scratch).isOk());
+  // Every refresh period the whole truth again.
+  stepUntil(&world, 10000000);
+  std::size_t refreshed = 0;
+  ASSERT_TRUE(eventually([&] {
+    refreshed += drain().size();
+    return refreshed == static_cast<std::size_t>(mirror.tileCount());
+  })) << refreshed;
+  EXPECT_GE(world.stats().truth_tile_batches, 3u);
+  EXPECT_EQ(world.stats().publish_errors, 0u);
+}
+
 TEST(WorldServerTest, CommandedVelocityMovesTheRobotUntilTheWatchdogStopsIt) {
   const Scenario scenario = demoScenario(2);
   ::lcm::LCM lcm("memq://");
