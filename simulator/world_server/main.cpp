@@ -10,7 +10,9 @@
 #include <atomic>
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "hal/lcm/channels.h"
 #include "hal/lcm/lcm_handle_thread.h"
@@ -60,6 +62,11 @@ int main(int argc, char** argv) {
                "serve LMS200 / P2OS emulators on ptys instead of LCM (real time)");
   app.add_option("--serial-dir", options.serial_dir,
                  "with --serial: symlinks <dir>/<robot>-laser and <dir>/<robot>-base to the ptys");
+  std::vector<std::string> outages;
+  app.add_option("--laser-outage", outages,
+                 "with --serial: NAME:START:END pulls robot NAME's laser cable (its pty closes) "
+                 "from START to END seconds; then a new laser appears behind the same link")
+      ->take_all();
   app.add_option("--out", options.out_dir,
                  "write world_initial.yaml (the world at t = 0, the robots' prior map: at "
                  "start), and at the end world_truth.yaml (ROS map; deltamap-map png makes a "
@@ -83,6 +90,22 @@ int main(int argc, char** argv) {
   if (!scenario) {
     std::fprintf(stderr, "deltamap-world: %s\n", scenario.status().message().c_str());
     return 1;
+  }
+  for (const std::string& o : outages) {
+    sim::LaserOutage outage;
+    const std::size_t a = o.find(':');
+    const std::size_t b = a == std::string::npos ? a : o.find(':', a + 1);
+    try {
+      if (b == std::string::npos) throw std::invalid_argument(o);
+      outage.robot = o.substr(0, a);
+      outage.start_s = std::stod(o.substr(a + 1, b - a - 1));
+      outage.end_s = std::stod(o.substr(b + 1));
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "deltamap-world: --laser-outage %s: expected NAME:START:END\n",
+                   o.c_str());
+      return 2;
+    }
+    options.laser_outages.push_back(outage);
   }
   options.speed = speed;
   options.duration_s = duration_s < 0.0 ? scenario->duration_s : duration_s;

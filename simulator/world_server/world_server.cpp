@@ -55,6 +55,15 @@ Status WorldServerOptions::validate() const {
   if (!(std::isfinite(max_lag_s) && max_lag_s > 0.0)) {
     return core::invalidArgument("max lag must be > 0 s");
   }
+  if (!laser_outages.empty() && !serial) {
+    return core::invalidArgument("laser outages need --serial (they close the laser's pty)");
+  }
+  for (const LaserOutage& o : laser_outages) {
+    if (!(std::isfinite(o.start_s) && std::isfinite(o.end_s) && o.start_s >= 0.0 &&
+          o.end_s > o.start_s)) {
+      return core::invalidArgument("laser outage of " + o.robot + ": need 0 <= start < end");
+    }
+  }
   if (!(std::isfinite(progress_period_s) && progress_period_s >= 0.0)) {
     return core::invalidArgument("progress period must be >= 0 s");
   }
@@ -297,6 +306,14 @@ Status WorldServer::setUp() {
 
 Status WorldServer::startSerial() {
   const Scenario& sc = team_->scenario();
+  for (const LaserOutage& o : options_.laser_outages) {
+    int index = -1;
+    for (int i = 0; i < robotCount(); ++i) {
+      if (robotName(i) == o.robot) index = i;
+    }
+    if (index < 0) return core::invalidArgument("laser outage: no robot named " + o.robot);
+    outage_robot_.push_back(index);
+  }
   if (!options_.serial_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(options_.serial_dir, ec);
@@ -306,12 +323,6 @@ Status WorldServer::startSerial() {
     const TeamRobot& hw = team_->robot(r->index);
     r->ranges = std::make_unique<WorldRangeSource>();
     r->motion = std::make_unique<WorldMotionModel>();
-    Lms200EmulatorOptions laser_options;
-    laser_options.seed = static_cast<std::uint32_t>(r->id);
-    laser_options.tx_lookahead_us = 20000;  // a loaded machine must not open inter-byte gaps
-    auto laser = Lms200Emulator::create(&wall_, r->ranges.get(), laser_options);
-    if (!laser) return Status(laser.status().code(), "laser pty: " + laser.status().message());
-    r->laser_emulator = std::move(*laser);
     auto pty = hal::PtyDevice::create();
     if (!pty) return Status(pty.status().code(), "base pty: " + pty.status().message());
     r->base_pty = std::move(*pty);
@@ -324,13 +335,49 @@ Status WorldServer::startSerial() {
         std::make_unique<P2osEmulator>(r->base_pty.get(), &wall_, r->motion.get(), base_options);
     if (!options_.serial_dir.empty()) {
       const std::string base = options_.serial_dir + "/" + hw.spec.name;
-      if (Status s = r->laser_emulator->linkSlave(base + "-laser"); !s) return s;
       if (Status s = r->base_pty->linkSlave(base + "-base"); !s) return s;
     }
-    r->laser_emulator->start();
+    if (Status s = plugLaser(r.get()); !s) return s;
     if (Status s = r->base_emulator->start(); !s) return s;
   }
   return Status::ok();
+}
+
+Status WorldServer::plugLaser(Robot* r) {
+  Lms200EmulatorOptions laser_options;
+  laser_options.seed = static_cast<std::uint32_t>(r->id);
+  laser_options.tx_lookahead_us = 20000;  // a loaded machine must not open inter-byte gaps
+  auto laser = Lms200Emulator::create(&wall_, r->ranges.get(), laser_options);
+  if (!laser) return Status(laser.status().code(), "laser pty: " + laser.status().message());
+  r->laser_emulator = std::move(*laser);
+  if (!options_.serial_dir.empty()) {
+    const std::string link = options_.serial_dir + "/" + robotName(r->index) + "-laser";
+    if (Status s = r->laser_emulator->linkSlave(link); !s) return s;
+  }
+  r->laser_emulator->start();
+  return Status::ok();
+}
+
+void WorldServer::applyLaserOutages() {
+  const double t_s = core::usToSeconds(team_->nowUs());
+  for (std::size_t k = 0; k < outage_robot_.size(); ++k) {
+    const LaserOutage& o = options_.laser_outages[k];
+    Robot& r = *robots_[outage_robot_[k]];
+    const bool out = t_s >= o.start_s && t_s < o.end_s;
+    if (out && r.laser_emulator != nullptr) {
+      r.laser_emulator.reset();  // stops it, closes the pty, removes the link
+      std::fprintf(stderr, "\ndeltamap-world: %.1f s: %s's laser cable pulled (pty closed)\n", t_s,
+                   o.robot.c_str());
+      std::lock_guard<std::mutex> lock(poses_mutex_);
+      ++stats_.laser_unplugs;
+    } else if (!out && t_s >= o.end_s && r.laser_emulator == nullptr) {
+      const Status s = plugLaser(&r);
+      std::fprintf(stderr, "\ndeltamap-world: %.1f s: %s's laser plugged in again%s%s\n", t_s,
+                   o.robot.c_str(), s.isOk() ? "" : ": ", s.isOk() ? "" : s.message().c_str());
+      std::lock_guard<std::mutex> lock(poses_mutex_);
+      ++stats_.laser_replugs;
+    }
+  }
 }
 
 Status WorldServer::openOutputs() {
@@ -540,6 +587,7 @@ void WorldServer::stepOnce() {
       truth_errors_seen_ = truth_tiles_->errors();
     }
   }
+  if (!outage_robot_.empty()) applyLaserOutages();
   for (int i = 0; i < robotCount(); ++i) serveRobot(i);
   if (team_->stepCount() % record_every_ == 0) record();
   sim_us_.store(team_->nowUs(), std::memory_order_release);

@@ -29,6 +29,15 @@
 
 namespace deltamap::sim {
 
+// Serial mode: robot `robot`'s laser cable pulled from start_s to end_s (simulated = wall
+// seconds): its LMS200 emulator and pty close, and at end_s a new one (a fresh pty, the laser
+// as after power-up) appears behind the same <serial_dir>/<robot>-laser link.
+struct LaserOutage {
+  std::string robot;
+  double start_s = 0.0;
+  double end_s = 0.0;
+};
+
 // How the world server runs and serves the team (the scenario says what is simulated).
 struct WorldServerOptions {
   double speed = 1.0;            // simulated seconds per wall second (serial mode: exactly 1)
@@ -38,7 +47,8 @@ struct WorldServerOptions {
   double clock_period_s = 0.01;  // simulated time between sim_clock_t messages
   bool serial = false;           // serve LMS200 / P2OS emulators on ptys instead of LCM
   std::string serial_dir;        // serial mode: symlinks <dir>/<robot>-laser, <dir>/<robot>-base
-  std::string out_dir;           // ground-truth outputs (empty: none)
+  std::vector<LaserOutage> laser_outages;  // serial mode: pulled laser cables
+  std::string out_dir;                     // ground-truth outputs (empty: none)
   // LCM mode: publish the simulator-only truth channels (truth_channels.h) for monitors.
   bool publish_truth = true;
   double truth_refresh_period_s = 5.0;  // simulated seconds between whole-truth tile refreshes
@@ -72,6 +82,8 @@ struct WorldServerStats {
   std::uint64_t truth_tile_batches = 0;     // <prefix>_TRUTH_TILES
   std::uint64_t truth_tile_bytes = 0;       // their encoded bytes
   std::uint64_t publish_errors = 0;
+  std::uint64_t laser_unplugs = 0;  // serial mode: laser outages begun
+  std::uint64_t laser_replugs = 0;  // ... and ended
   int changes = 0;
 };
 
@@ -166,6 +178,8 @@ class WorldServer {
   WorldServer(const WorldServerOptions& options, std::unique_ptr<TeamWorld> team, ::lcm::LCM* lcm);
   core::Status setUp();
   core::Status startSerial();
+  core::Status plugLaser(Robot* r);
+  void applyLaserOutages();
   core::Status openOutputs();
   void applyCommands();
   void publishClock(float real_time_factor);
@@ -182,6 +196,7 @@ class WorldServer {
   std::unique_ptr<TruthTilePublisher> truth_tiles_;  // null unless LCM mode and publish_truth
   std::int64_t truth_refresh_every_ = 1;
   std::uint64_t truth_errors_seen_ = 0;
+  std::vector<int> outage_robot_;  // laser_outages[k]'s robot index
   deltamap::sim_clock_t clock_message_{};
   core::Scan scan_;
   std::int64_t clock_every_ = 1;

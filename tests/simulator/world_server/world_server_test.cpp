@@ -1,6 +1,8 @@
 #include "simulator/world_server/world_server.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -690,6 +692,60 @@ TEST(WorldServerProcessTest, ServesRobotsOverMulticastInItsOwnNamespace) {
   EXPECT_GT(std::stod(x_m), 2.5 + 0.3) << last;
   EXPECT_TRUE(std::filesystem::exists(out + "/changes.csv"));
   EXPECT_TRUE(std::filesystem::exists(out + "/world_truth.yaml"));
+}
+
+// A pulled laser cable (serial mode): the pty closes under the driver that holds it (reads fail,
+// as when a USB adapter is unplugged), the link goes, and at the end of the outage a new laser
+// (a new pty, as after power-up) appears behind the same link, where the real driver starts.
+TEST(WorldServerTest, PulledLaserCableClosesThePtyAndANewLaserAppearsBehindTheLink) {
+  const Scenario scenario = demoScenario(1);
+  const std::string dir =
+      ::testing::TempDir() + "/world_server_outage." + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  WorldServerOptions options;
+  options.serial = true;
+  options.serial_dir = dir;
+  options.laser_outages = {{"r1", 1.0, 3.0}};
+  auto server = WorldServer::create(scenario, 1, options, nullptr);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  WorldServerOptions bad = options;
+  bad.laser_outages = {{"r9", 1.0, 3.0}};
+  EXPECT_FALSE(WorldServer::create(scenario, 1, bad, nullptr).isOk());  // no such robot
+  bad.laser_outages = {{"r1", 3.0, 1.0}};
+  EXPECT_FALSE(WorldServer::create(scenario, 1, bad, nullptr).isOk());
+  const std::string link = dir + "/r1-laser";
+  const int fd = ::open(link.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  ASSERT_GE(fd, 0) << link;
+  std::atomic<bool> stop{false};
+  std::thread runner([&] { EXPECT_TRUE(world.run(&stop).isOk()); });
+  // The cable goes: the open port hangs up and the link disappears.
+  EXPECT_TRUE(eventually(
+      [&] {
+        pollfd p{fd, POLLIN, 0};
+        return ::poll(&p, 1, 0) == 1 && (p.revents & (POLLHUP | POLLERR)) != 0;
+      },
+      kSerialWaitUs));
+  EXPECT_TRUE(eventually([&] { return world.stats().laser_unplugs == 1; }, kSerialWaitUs));
+  EXPECT_FALSE(std::filesystem::exists(link));
+  ::close(fd);
+  // It comes back: the driver starts on the new laser behind the same link.
+  ASSERT_TRUE(eventually([&] { return world.stats().laser_replugs == 1; }, kSerialWaitUs));
+  ASSERT_TRUE(std::filesystem::exists(link));
+  {
+    hal::HalConfig config;
+    config.laser_port = link;
+    config.base_port = dir + "/r1-base";
+    config.lms200.baud = 38400;
+    auto robot = hal::openBackends(config, nullptr);
+    ASSERT_TRUE(robot.isOk()) << robot.status().toString();
+    core::Scan scan;
+    ASSERT_TRUE((*robot)->laser->next(&scan, kSerialWaitUs).isOk());
+    EXPECT_EQ(scan.beam_count, 181);
+  }
+  stop.store(true);
+  runner.join();
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
