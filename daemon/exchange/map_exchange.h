@@ -27,15 +27,17 @@ struct MapExchangeOptions {
 
   // Anti-entropy digests (tile_digest_t, one message per 320 tiles), Trickle-like: the
   // interval starts at digest_min_interval_s after our map changed or a new peer appeared and
-  // doubles after each round up to digest_max_interval_s, so a quiet team sends little.
+  // doubles after each round up to digest_max_interval_s, so a quiet team sends little. The
+  // maximum bounds how long a lost dispatch can stay unnoticed (at 8 s and 352 tiles, a quiet
+  // robot sends 2 x 1360 bytes every 8 s).
   double digest_min_interval_s = 1.0;
-  double digest_max_interval_s = 16.0;
+  double digest_max_interval_s = 8.0;
 
   // Asking for tiles a digest shows we lack: at most one request per peer per
   // request_interval_s, of at most max_request_tiles tiles; a tile asked for is not asked again
   // before request_retry_s.
   double request_interval_s = 0.5;
-  double request_retry_s = 3.0;
+  double request_retry_s = 1.5;
   int max_request_tiles = 64;  // 1..tile_request_t::MAX_TILES
 
   // Answering (requests and disagreement replies) drains a token bucket of resend_tiles_per_s
@@ -49,8 +51,11 @@ struct MapExchangeOptions {
   // peer tile version). Without it a tie in the 8-bit time value can leave two maps differing.
   bool reply_to_disagreement = true;
   // A seq more than this below the last one accepted from a sender on a channel is taken as a
-  // restart whose first messages were lost (seq 0 is always a restart).
-  int restart_seq_gap = 64;
+  // restart whose first messages were lost (seq 0 is always a restart); closer ones are
+  // reordered or replayed messages, refused. A restarted robot whose first messages were lost
+  // and whose earlier run sent fewer than this on a channel is refused there until its seq
+  // passes the old one (a digest whose versions fell resets it sooner).
+  int restart_seq_gap = 16;
 
   core::Status validate() const;
 };
@@ -81,7 +86,10 @@ struct MapExchangeOptions {
 //   - restarts: seq 0 again (or far below the last, or digest versions that fell) resets what
 //     we know of that peer, so a restarted robot's new versions are fetched, and it fetches ours.
 // Steady state allocates nothing: every buffer is sized at create() from the options and the
-// map geometry (refused messages build no error strings either).
+// map geometry. (A message refused by the checked decoder still builds its error text.)
+// map_tiles_t::TRACKING_* of a tracker state: the one place that maps core states to the wire.
+std::int8_t wireTrackingState(core::TrackingState state);
+
 class MapExchange {
  public:
   // Sizes every buffer for the mapper's map. Refuses invalid options and a mapper whose

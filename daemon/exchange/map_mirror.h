@@ -23,7 +23,7 @@ struct MapMirrorOptions {
   double request_retry_s = 3.0;     // a tile asked for is not asked again before this
   int max_request_tiles = 64;       // 1..tile_request_t::MAX_TILES
   // Like MapExchangeOptions::restart_seq_gap.
-  int restart_seq_gap = 64;
+  int restart_seq_gap = 16;
   core::Status validate() const;
 };
 
