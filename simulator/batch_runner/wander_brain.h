@@ -7,47 +7,15 @@
 #include "core/grid/occupancy_grid.h"
 #include "core/grid/scan_insertion.h"
 #include "core/grid/time_map.h"
+#include "core/motion/wander_policy.h"
 #include "simulator/batch_runner/robot_brain.h"
-#include "simulator/sensors/sim_random.h"
 
 namespace deltamap::sim {
 
-// Parameters of the wander policy (from brain_options).
-struct WanderOptions {
-  double cruise_v_mps = 0.5;
-  double turn_w_radps = 0.8;
-  double avoid_distance_m = 1.2;  // start turning when something is this close ahead
-  double stop_distance_m = 0.6;   // turn in place when something is this close ahead
-  double front_half_angle_deg = 35.0;
-  double wander_change_s = 8.0;  // mean time between random heading nudges
-  bool keep_time_map = true;     // false: no map / time-map (pure policy, cheapest)
-  core::Status validate() const;
-};
-
-// The paper's starting obstacle-avoidance policy on its own (shared by the brains): drive
-// forward, turn away from near laser returns towards the side with more room, random nudges.
-class WanderPolicy {
- public:
-  WanderPolicy(const WanderOptions& options, std::uint64_t seed);
-  // Updates the command from a scan.
-  void onScan(const core::Scan& scan);
-  // The base reported a stall: for a second, turn while backing off (way ahead blocked) or
-  // creeping forward (way ahead clear).
-  void onStall() { stall_escape_ = 10; }
-  void command(double* v_mps, double* w_radps) const {
-    *v_mps = v_;
-    *w_radps = w_;
-  }
-
- private:
-  WanderOptions options_;
-  SimRandom random_;
-  double v_ = 0.0, w_ = 0.0;
-  int turn_sign_ = 1;
-  double nudge_w_ = 0.0;
-  int nudge_scans_ = 0;
-  int stall_escape_ = 0;
-};
+// The wander policy lives in core/motion (shared with deltamapd); the brains use it by these
+// names.
+using WanderOptions = core::WanderOptions;
+using WanderPolicy = core::WanderPolicy;
 
 // Reads WanderOptions from a brain_options node (unknown keys are errors).
 core::Result<WanderOptions> parseWanderOptions(const YAML::Node& node,

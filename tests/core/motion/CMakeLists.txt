@@ -1,0 +1,1 @@
+deltamap_test(core_motion_test SOURCES wander_policy_test.cpp DEPS deltamap_core_motion)
