@@ -10,7 +10,7 @@ PACKAGES=(
   libyaml-cpp-dev libcli11-dev libspdlog-dev zlib1g-dev libzstd-dev
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev default-jdk-headless
   clang clang-format libclang-rt-14-dev
-  nftables iproute2 util-linux procps time
+  nftables iproute2 util-linux procps time libsystemd-dev
   xvfb xauth libjchart2d-java
   python3
 )

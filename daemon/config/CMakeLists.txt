@@ -7,3 +7,7 @@ deltamap_library(deltamap_daemon_config
 deltamap_library(deltamap_daemon_hal_config
   SOURCES hal_config.cpp
   PUBLIC_DEPS deltamap_daemon_config deltamap_hal_backends)
+# The whole deltamapd configuration (robot, map, LCM, HAL, mapping, motion, loop, persistence).
+deltamap_library(deltamap_daemon_daemon_config
+  SOURCES daemon_config.cpp
+  PUBLIC_DEPS deltamap_daemon_hal_config deltamap_core_motion)

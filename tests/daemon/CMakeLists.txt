@@ -1,1 +1,1 @@
-deltamap_add_parts(config)
+deltamap_add_parts(support config persistence)

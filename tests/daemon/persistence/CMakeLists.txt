@@ -1,0 +1,2 @@
+deltamap_test(daemon_persistence_test SOURCES persistence_test.cpp
+  DEPS deltamap_daemon_persistence deltamap_test_daemon_support LABELS daemon threads)
