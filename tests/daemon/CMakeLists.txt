@@ -1,1 +1,1 @@
-deltamap_add_parts(support config persistence)
+deltamap_add_parts(support config persistence transport)

@@ -1,0 +1,2 @@
+deltamap_test(daemon_transport_test SOURCES lcm_transport_test.cpp
+  DEPS deltamap_daemon_transport deltamap_test_daemon_support LABELS daemon threads)
