@@ -1,3 +1,3 @@
 # daemon/: deltamapd.
-deltamap_add_parts(config persistence transport)
+deltamap_add_parts(config persistence transport health rt_loop)
 deltamap_umbrella(deltamap_daemon deltamap_daemon_)

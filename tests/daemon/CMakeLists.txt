@@ -1,1 +1,1 @@
-deltamap_add_parts(support config persistence transport)
+deltamap_add_parts(support config persistence transport rt_loop)

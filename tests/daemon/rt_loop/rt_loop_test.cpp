@@ -1,0 +1,455 @@
+#include "daemon/rt_loop/rt_loop.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "hal/lcm/checked_decode.h"
+#include "tests/daemon/support/fake_world.h"
+#include "tests/daemon/support/temp_folder.h"
+#include "tests/daemon/support/thread_allocation_counter.h"
+
+namespace deltamap::daemon {
+namespace {
+
+using testing::FakeHall;
+using testing::FakeWorld;
+using testing::FakeWorldOptions;
+
+// Copies of the generated constants (lcm-gen declares them without out-of-line definitions,
+// so gtest's by-reference comparisons cannot take them directly).
+constexpr std::int8_t kModeMonitoring = deltamap::robot_status_t::MODE_MONITORING;
+constexpr std::int8_t kModeFault = deltamap::robot_status_t::MODE_FAULT;
+constexpr std::int8_t kModeLost = deltamap::robot_status_t::MODE_LOST;
+constexpr std::int8_t kTrackingOk = deltamap::pose_t::TRACKING_OK;
+constexpr std::int16_t kMaxCounters = deltamap::robot_status_t::MAX_COUNTERS;
+
+template <typename P>
+bool eventually(P pred) {
+  for (int i = 0; i < 500 && !pred(); ++i) usleep(10000);
+  return pred();
+}
+
+// Messages of one channel, decoded on the LCM thread.
+template <typename T>
+struct Listener {
+  std::mutex mutex;
+  std::vector<T> messages;
+  std::uint64_t refused = 0;
+  static void onMessage(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+    auto* self = static_cast<Listener*>(user);
+    T m;
+    const core::Status s = hal::checkedDecode(rbuf->data, rbuf->data_size, &m);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    if (s.isOk()) {
+      self->messages.push_back(m);
+    } else {
+      ++self->refused;
+    }
+  }
+  std::size_t count() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages.size();
+  }
+  T last() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages.back();
+  }
+};
+
+core::DeltaMapperOptions mapperOptions() {
+  core::DeltaMapperOptions o;
+  o.time_map.forgetting_time_s = 300.0;
+  return o;
+}
+
+// One robot in the fake hall with the daemon's loop around it.
+class LoopRig {
+ public:
+  explicit LoopRig(const FakeWorldOptions& world_options, bool add_container = false,
+                   bool with_worker = true)
+      : world_(&hall_, world_options) {
+    prior_ = std::make_unique<core::OccupancyGrid>(hall_.grid());
+    if (add_container) hall_.fill(9.4, 11.0, 10.6, 12.2, true);  // the world changed
+    auto mapper = core::DeltaMapper::create(mapperOptions(), *prior_);
+    EXPECT_TRUE(mapper.isOk());
+    mapper_ = std::move(*mapper);
+    if (with_worker) worker_ = std::make_unique<DeltaMappingWorker>(mapper_->createJob(), runner_);
+    options_.robot_id = 3;
+    options_.start.T_map_robot = world_options.start;
+    options_.motion.wander.scan_period_s = world_options.scan_period_s;
+  }
+  // Builds the loop (after the test adjusted options_ / transport / snapshots).
+  void build() {
+    RtLoopParts parts;
+    parts.laser = world_.laser();
+    parts.base = world_.base();
+    parts.clock = &world_;
+    parts.mapper = mapper_.get();
+    parts.worker = worker_.get();
+    parts.transport = transport_.get();
+    parts.snapshots = snapshots_.get();
+    parts.heartbeat = &heartbeat_;
+    parts.log = &log_;
+    auto loop = RtLoop::create(options_, parts);
+    ASSERT_TRUE(loop.isOk()) << loop.status().toString();
+    loop_ = std::move(*loop);
+  }
+  void cycles(int n) {
+    for (int i = 0; i < n; ++i) loop_->runOnce();
+  }
+  // Drops the log lines (tests read them when they care).
+  std::vector<std::string> logLines() {
+    std::vector<std::string> lines;
+    LogLine line;
+    while (log_.pop(&line)) lines.emplace_back(line.text);
+    return lines;
+  }
+
+  FakeHall hall_;
+  FakeWorld world_;
+  std::unique_ptr<core::OccupancyGrid> prior_;
+  std::unique_ptr<core::DeltaMapper> mapper_;
+  DeltaMappingWorker::Runner runner_;
+  std::unique_ptr<DeltaMappingWorker> worker_;
+  std::unique_ptr<::lcm::LCM> lcm_;
+  std::unique_ptr<LcmTransport> transport_;
+  std::unique_ptr<SnapshotStore> store_;
+  std::unique_ptr<SnapshotWriter> snapshots_;
+  LoopHeartbeat heartbeat_;
+  LogRing log_;
+  RtLoopOptions options_;
+  std::unique_ptr<RtLoop> loop_;
+};
+
+TEST(RtLoopTest, PublishesPoseAt10HzAndStatusAt1HzOverMemq) {
+  FakeWorldOptions wo;
+  wo.scan_period_s = 1.0 / 37.5;  // LMS200 at 0.5 degree: 37.5 scans a second
+  LoopRig rig(wo);
+  rig.lcm_ = std::make_unique<::lcm::LCM>("memq://");
+  Listener<deltamap::pose_t> poses;
+  Listener<deltamap::robot_status_t> statuses;
+  lcm_subscribe(rig.lcm_->getUnderlyingLCM(), "DELTAMAP_R3_POSE", &decltype(poses)::onMessage,
+                &poses);
+  lcm_subscribe(rig.lcm_->getUnderlyingLCM(), "DELTAMAP_R3_STATUS", &decltype(statuses)::onMessage,
+                &statuses);
+  auto transport = LcmTransport::create(rig.lcm_.get(), {});
+  ASSERT_TRUE(transport.isOk());
+  rig.transport_ = std::move(*transport);
+  rig.build();
+  const int cycles = 375;  // 10 s of robot time
+  rig.cycles(cycles);
+  ASSERT_TRUE(eventually([&] { return rig.transport_->stats().published >= 105; }))
+      << rig.transport_->stats().published << " published, "
+      << rig.transport_->stats().outbound_dropped << " dropped, "
+      << rig.loop_->counters().publish_refused << " refused, "
+      << rig.loop_->counters().poses_published << " poses";
+  rig.transport_->stop();
+  EXPECT_EQ(poses.refused + statuses.refused, 0u);
+  // 10 Hz over 10 s (the first pose at the first scan): 100 or 101.
+  EXPECT_GE(poses.count(), 100u);
+  EXPECT_LE(poses.count(), 101u);
+  EXPECT_GE(statuses.count(), 10u);
+  EXPECT_LE(statuses.count(), 11u);
+  const deltamap::pose_t p = poses.last();
+  EXPECT_EQ(p.header.sender_id, 3);
+  EXPECT_EQ(p.tracking_state, kTrackingOk);
+  const core::Pose2 truth = rig.world_.truth();
+  EXPECT_LT(std::hypot(p.x_m - truth.x_m, p.y_m - truth.y_m), 0.3);
+  const deltamap::robot_status_t s = statuses.last();
+  EXPECT_EQ(s.mode, kModeMonitoring);
+  EXPECT_GT(s.counter_count, 30);
+  EXPECT_LE(s.counter_count, kMaxCounters);
+  auto counter = [&](const std::string& name) -> std::int64_t {
+    for (int i = 0; i < s.counter_count; ++i) {
+      if (s.counter_name[i] == name) return s.counter_value[i];
+    }
+    ADD_FAILURE() << "no counter " << name;
+    return -1;
+  };
+  EXPECT_GE(counter("scans"), 330);  // the status of the 9th / 10th second
+  EXPECT_GT(counter("motion.commands"), 300);
+  EXPECT_EQ(counter("laser.faults"), 0);
+  EXPECT_EQ(counter("gauge.store_capacity"), rig.mapper_->store().capacity());
+  EXPECT_GE(counter("gauge.match_quality_permille"), 500);
+}
+
+TEST(RtLoopTest, DrivesTheWanderPolicyAndStopsTheBaseWhenTrackingIsLost) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.build();
+  rig.cycles(300);  // 30 s
+  EXPECT_TRUE(rig.loop_->driving());
+  EXPECT_GT(rig.world_.travelled(), 3.0);
+  EXPECT_EQ(rig.loop_->mode(), kModeMonitoring);
+  EXPECT_GT(rig.world_.takeMovingCommands(), 250u);
+  // Kidnapped: carried 4 m away and turned, odometry saw nothing.
+  const core::Pose2 t = rig.world_.truth();
+  rig.world_.teleport(
+      {t.x_m > 10 ? t.x_m - 4.0 : t.x_m + 4.0, t.y_m > 10 ? 7.5 : 12.0, t.theta_rad + 1.6});
+  int lost_after = -1;
+  for (int i = 0; i < 200 && lost_after < 0; ++i) {
+    rig.cycles(1);
+    if (rig.loop_->mode() == kModeLost) lost_after = i;
+  }
+  ASSERT_GE(lost_after, 0) << "the tracker never reported itself lost";
+  rig.world_.takeMovingCommands();
+  // While lost (until it relocalises, if it does) the base only gets stops.
+  int lost_cycles = 0;
+  for (int i = 0; i < 15 && rig.loop_->mode() == kModeLost; ++i) {
+    rig.cycles(1);
+    ++lost_cycles;
+  }
+  ASSERT_GT(lost_cycles, 0);
+  double v = 1, w = 1;
+  rig.world_.lastCommand(&v, &w);
+  EXPECT_EQ(rig.world_.takeMovingCommands(), 0u);
+  EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(w, 0.0);
+  EXPECT_FALSE(rig.loop_->driving());
+  EXPECT_EQ(rig.loop_->counters().stops_lost, 1u);
+}
+
+TEST(RtLoopTest, PulledLaserCableStopsTheBaseReportsFaultAndResumes) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.build();
+  rig.cycles(50);
+  ASSERT_TRUE(rig.loop_->driving());
+  rig.world_.unplugLaser(true);
+  rig.cycles(1);
+  EXPECT_TRUE(rig.loop_->laserFault());
+  EXPECT_EQ(rig.loop_->mode(), kModeFault);
+  EXPECT_FALSE(rig.loop_->driving());
+  rig.world_.takeMovingCommands();
+  rig.cycles(30);  // 3 s unplugged
+  double v = 1, w = 1;
+  rig.world_.lastCommand(&v, &w);
+  EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(rig.world_.takeMovingCommands(), 0u);
+  EXPECT_EQ(rig.loop_->counters().laser_faults, 1u);
+  EXPECT_EQ(rig.loop_->counters().laser_unavailable, 31u);
+  rig.world_.unplugLaser(false);
+  rig.cycles(20);
+  EXPECT_FALSE(rig.loop_->laserFault());
+  EXPECT_EQ(rig.loop_->mode(), kModeMonitoring);
+  EXPECT_TRUE(rig.loop_->driving());
+  EXPECT_GT(rig.world_.takeMovingCommands(), 10u);
+  bool logged = false;
+  for (const std::string& line : rig.logLines()) {
+    if (line.find("FAULT: laser unavailable") != std::string::npos) logged = true;
+  }
+  EXPECT_TRUE(logged);
+}
+
+TEST(RtLoopTest, SilentLaserFaultsOnlyAfterTheConfiguredWait) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.options_.loop.scan_wait_ms = 100;
+  rig.options_.loop.laser_fault_after_ms = 500;
+  rig.build();
+  rig.cycles(20);
+  rig.world_.muteLaser(true);
+  rig.cycles(4);  // 400 ms of waiting
+  EXPECT_FALSE(rig.loop_->laserFault());
+  rig.cycles(1);  // 500 ms
+  EXPECT_TRUE(rig.loop_->laserFault());
+  EXPECT_FALSE(rig.loop_->driving());
+  rig.world_.muteLaser(false);
+  rig.cycles(1);
+  EXPECT_FALSE(rig.loop_->laserFault());
+}
+
+TEST(RtLoopTest, SilentBaseFaultsAndStopsCommands) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.options_.loop.base_fault_after_ms = 1000;
+  rig.build();
+  rig.cycles(20);
+  rig.world_.muteBase(true);
+  rig.cycles(9);
+  EXPECT_FALSE(rig.loop_->baseFault());
+  rig.cycles(3);
+  EXPECT_TRUE(rig.loop_->baseFault());
+  EXPECT_EQ(rig.loop_->mode(), kModeFault);
+  rig.world_.takeMovingCommands();
+  rig.cycles(5);
+  EXPECT_EQ(rig.world_.takeMovingCommands(), 0u);
+  rig.world_.muteBase(false);
+  rig.cycles(3);
+  EXPECT_FALSE(rig.loop_->baseFault());
+  EXPECT_GT(rig.world_.takeMovingCommands(), 0u);
+}
+
+TEST(RtLoopTest, ScansOlderThanTheDeadlineStopTheBase) {
+  FakeWorldOptions wo;
+  LoopRig rig(wo);
+  rig.build();
+  rig.cycles(30);
+  ASSERT_TRUE(rig.loop_->driving());
+  rig.world_.setScanLatency(400000);  // 400 ms > max_scan_age_ms 300
+  rig.world_.takeMovingCommands();
+  rig.cycles(10);
+  EXPECT_FALSE(rig.loop_->driving());
+  EXPECT_EQ(rig.world_.takeMovingCommands(), 0u);
+  EXPECT_GE(rig.loop_->counters().stale_scans, 9u);
+  rig.world_.setScanLatency(0);
+  rig.cycles(5);
+  EXPECT_TRUE(rig.loop_->driving());
+}
+
+TEST(RtLoopTest, MotionDisabledNeverCommandsTheBase) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.options_.motion.enabled = false;
+  rig.build();
+  rig.cycles(50);
+  EXPECT_EQ(rig.world_.commands(), 0u);
+  EXPECT_EQ(rig.loop_->mode(), kModeMonitoring);
+}
+
+// Runs the loop until the mapper hands a job to the worker (scripted drive past a container
+// the prior map lacks); false after max_cycles.
+bool cyclesUntilJobSubmitted(LoopRig* rig, int max_cycles) {
+  for (int i = 0; i < max_cycles; ++i) {
+    rig->cycles(1);
+    if (rig->loop_->counters().jobs_submitted > 0) return true;
+  }
+  return false;
+}
+
+TEST(RtLoopTest, ASlowJobNeverDelaysAScan) {
+  FakeWorldOptions wo;
+  wo.scripted = true;
+  wo.start = {3.0, 10.0, 0.0};
+  std::atomic<bool> release{false};
+  std::atomic<bool> running{false};
+  LoopRig rig(wo, /*add_container=*/true);
+  // The rig's worker was made with the default runner; replace it with one that blocks.
+  rig.worker_ = std::make_unique<DeltaMappingWorker>(rig.mapper_->createJob(),
+                                                     [&](core::LocalDeltaMappingJob* job) {
+                                                       running.store(true);
+                                                       while (!release.load()) usleep(1000);
+                                                       job->run();
+                                                     });
+  rig.build();
+  ASSERT_TRUE(cyclesUntilJobSubmitted(&rig, 1200)) << "no Δ-mapping job within 2 minutes";
+  ASSERT_TRUE(eventually([&] { return running.load(); }));
+  // The job is stuck; 600 cycles (a minute of robot time) all process their scan.
+  const std::uint64_t scans_before = rig.loop_->counters().scans;
+  rig.cycles(600);
+  EXPECT_EQ(rig.loop_->counters().scans - scans_before, 600u);
+  EXPECT_TRUE(rig.worker_->busy());
+  EXPECT_EQ(rig.loop_->counters().jobs_applied, 0u);
+  EXPECT_EQ(rig.loop_->counters().jobs_submitted, 1u);  // no second job while one runs
+  release.store(true);
+  ASSERT_TRUE(eventually([&] { return rig.worker_->finished() || !rig.worker_->busy(); }));
+  rig.cycles(1);
+  EXPECT_EQ(rig.loop_->counters().jobs_applied, 1u);
+  EXPECT_NE(rig.loop_->lastJob().verdict, 0);
+}
+
+// Minutes of robot time with everything the daemon runs on the loop thread: scans, odometry,
+// commands, Δ-mapping jobs handed to the worker and applied, pose and status over LCM
+// (memq), periodic snapshots. After a minute of warm-up, the loop thread allocates nothing.
+TEST(RtLoopTest, SteadyStateAllocatesNothingOverMinutesOfRunning) {
+  testing::TempFolder dir("rt_loop_alloc");
+  FakeWorldOptions wo;
+  wo.scripted = true;
+  wo.start = {3.0, 10.0, 0.0};
+  LoopRig rig(wo, /*add_container=*/true);
+  rig.lcm_ = std::make_unique<::lcm::LCM>("memq://");
+  auto transport = LcmTransport::create(rig.lcm_.get(), {"DELTAMAP_TILES"});
+  ASSERT_TRUE(transport.isOk());
+  rig.transport_ = std::move(*transport);
+  auto store = SnapshotStore::open(dir.path(), 2);
+  ASSERT_TRUE(store.isOk());
+  rig.store_ = std::move(*store);
+  rig.snapshots_ = std::make_unique<SnapshotWriter>(rig.store_.get(), rig.prior_->geometry(), 3);
+  rig.options_.snapshot_period_s = 30.0;
+  rig.build();
+  rig.cycles(600);  // one minute: first job, first snapshot, buffers warm
+  const RtLoopCounters before = rig.loop_->counters();
+  std::int64_t allocations = 0;
+  {
+    testing::ThreadAllocationScope scope;
+    // Five minutes; the world changes twice more (the forklift takes the container away,
+    // then puts one on the other side of the aisle), so jobs run inside the window too.
+    rig.cycles(200);
+    rig.hall_.fill(9.4, 11.0, 10.6, 12.2, false);
+    rig.cycles(1000);
+    rig.hall_.fill(9.4, 7.8, 10.6, 9.0, true);
+    rig.cycles(1800);
+    allocations = scope.count();
+  }
+  const RtLoopCounters& after = rig.loop_->counters();
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(after.scans - before.scans, 3000u);
+  EXPECT_GE(after.jobs_applied - before.jobs_applied, 1u) << "no job in the counted window";
+  EXPECT_GE(after.snapshots_captured - before.snapshots_captured, 9u);
+  EXPECT_GE(after.statuses_published - before.statuses_published, 299u);
+  EXPECT_EQ(after.publish_refused, 0u);
+  std::printf(
+      "5 min of robot time: %llu jobs applied, %llu snapshots, %llu statuses, %lld "
+      "allocations on the loop thread\n",
+      static_cast<unsigned long long>(after.jobs_applied - before.jobs_applied),
+      static_cast<unsigned long long>(after.snapshots_captured - before.snapshots_captured),
+      static_cast<unsigned long long>(after.statuses_published - before.statuses_published),
+      static_cast<long long>(allocations));
+}
+
+TEST(SupervisorTest, StopsTheBaseWhenALoopCycleMissesItsDeadline) {
+  FakeHall hall;
+  FakeWorld world(&hall, FakeWorldOptions{});
+  LoopHeartbeat heartbeat;
+  LogRing log;
+  SupervisorOptions o;
+  o.deadline_us = 500000;
+  o.systemd_notify = false;
+  Supervisor supervisor(o, &world, world.base(), &heartbeat, &log);
+  world.base()->command(0.5, 0.1);
+  heartbeat.busy_since_us.store(world.now());
+  world.sleepUntil(world.now() + 400000);
+  supervisor.checkOnce();
+  EXPECT_EQ(supervisor.watchdogStops(), 0u);
+  world.sleepUntil(world.now() + 200000);  // busy 600 ms
+  supervisor.checkOnce();
+  EXPECT_EQ(supervisor.watchdogStops(), 1u);
+  double v = 1, w = 1;
+  world.lastCommand(&v, &w);
+  EXPECT_EQ(v, 0.0);
+  supervisor.checkOnce();  // the same stuck cycle is acted on once
+  EXPECT_EQ(supervisor.watchdogStops(), 1u);
+  heartbeat.busy_since_us.store(-1);  // waiting for a scan is not a missed deadline
+  world.sleepUntil(world.now() + 5000000);
+  supervisor.checkOnce();
+  EXPECT_EQ(supervisor.watchdogStops(), 1u);
+  // The watchdog is petted only while cycles complete.
+  const std::uint64_t pets = supervisor.watchdogPets();
+  supervisor.checkOnce();
+  EXPECT_EQ(supervisor.watchdogPets(), pets);
+  heartbeat.cycles.fetch_add(1);
+  supervisor.checkOnce();
+  EXPECT_EQ(supervisor.watchdogPets(), pets + 1);
+}
+
+TEST(StatusReporterTest, RefusesBadNamesAndTooManyCounters) {
+  StatusReporter r(1);
+  EXPECT_TRUE(r.add("scans").isOk());
+  EXPECT_FALSE(r.add("scans").isOk());
+  EXPECT_FALSE(r.add("Bad-Name").isOk());
+  EXPECT_FALSE(r.add(std::string(49, 'a')).isOk());
+  for (int i = 1; i < deltamap::robot_status_t::MAX_COUNTERS; ++i) {
+    ASSERT_TRUE(r.add("c" + std::to_string(i)).isOk());
+  }
+  EXPECT_EQ(r.add("one_too_many").status().code(), core::StatusCode::kOutOfRange);
+  std::vector<std::uint8_t> buffer(kMaxOutboundBytes);
+  const int size = r.encode(kModeMonitoring, 0.5f, 3, 10, 20, buffer.data(), buffer.size());
+  ASSERT_GT(size, 0);
+  deltamap::robot_status_t m;
+  EXPECT_TRUE(hal::checkedDecode(buffer.data(), static_cast<std::size_t>(size), &m).isOk());
+}
+
+}  // namespace
+}  // namespace deltamap::daemon
