@@ -62,20 +62,31 @@ core::Status DaemonConfig::validate() const {
   if (auto s = motion.validate(); !s.isOk()) return s;
   if (auto s = loop.validate(); !s.isOk()) return s;
   if (auto s = persistence.validate(); !s.isOk()) return s;
+  if (auto s = exchange.validate(); !s.isOk()) return s;
+  if (exchange.robot_id != robot_id) {
+    return core::invalidArgument("exchange.robot_id must equal robot_id");
+  }
   return core::Status::ok();
 }
 
-core::Status readDaemonConfig(const YAML::Node& root, const std::string& source,
+core::Status readDaemonConfig(const YAML::Node& root_in, const std::string& source,
                               const std::string& base_dir, DaemonConfig* config) {
+  const YAML::Node root = root_in;  // const: lookups never insert
   std::vector<std::string> errors;
   OptionReader reader(root, "", &errors);
-  const bool hal_robot_id_given = root.IsMap() && root["hal"].IsMap() &&
-                                  root["hal"]["robot_id"].IsDefined() &&
-                                  !root["hal"]["robot_id"].IsNull();
+  bool hal_robot_id_given = false;
+  if (root.IsMap()) {
+    const YAML::Node hal = root["hal"];
+    if (hal.IsDefined() && hal.IsMap()) {
+      const YAML::Node id = hal["robot_id"];
+      hal_robot_id_given = id.IsDefined() && !id.IsNull();
+    }
+  }
   visitDaemonConfig(reader, config, &errors);
   reader.finish();
   if (auto s = errorsToStatus(source, errors); !s.isOk()) return s;
   if (!hal_robot_id_given) config->hal.lcm.robot_id = config->robot_id;
+  config->exchange.robot_id = config->robot_id;
   config->map_file = resolve(base_dir, config->map_file);
   config->persistence.snapshot_dir = resolve(base_dir, config->persistence.snapshot_dir);
   config->persistence.output_dir = resolve(base_dir, config->persistence.output_dir);
@@ -151,6 +162,7 @@ core::Status loadDaemonConfig(const std::string& path, const std::vector<std::st
 
 std::string printDaemonConfig(const DaemonConfig& config) {
   YAML::Emitter out;
+  out.SetDoublePrecision(15);  // 0.1, not 0.10000000000000001; reads back within 1e-15
   out << YAML::BeginMap;
   OptionPrinter printer(&out);
   DaemonConfig copy = config;

@@ -13,6 +13,8 @@
 #include "daemon/config/delta_mapper_config.h"
 #include "daemon/config/hal_config.h"
 #include "daemon/config/option_reader.h"
+#include "daemon/exchange/exchange_config.h"
+#include "daemon/exchange/map_exchange.h"
 #include "hal/backends/backends.h"
 
 namespace deltamap::daemon {
@@ -61,6 +63,7 @@ struct DaemonConfig {
   MotionConfig motion;
   LoopOptions loop;
   PersistenceOptions persistence;
+  MapExchangeOptions exchange;  // exchange.robot_id is set from robot_id
   // Validates every section (one-line error naming the key).
   core::Status validate() const;
 };
@@ -98,6 +101,7 @@ void visitDaemonConfig(V& v, DaemonConfig* c, std::vector<std::string>* errors) 
     s.value("pose_period_s", &l.pose_period_s, 0.001, 3600.0);
     s.value("status_period_s", &l.status_period_s, 0.01, 3600.0);
   });
+  v.section("exchange", [&](auto& s) { visitMapExchangeOptions(s, &c->exchange); });
   v.section("persistence", [&](auto& s) {
     PersistenceOptions& p = c->persistence;
     s.value("snapshot_dir", &p.snapshot_dir);
@@ -125,7 +129,8 @@ core::Status loadDaemonConfig(const std::string& path, const std::vector<std::st
                               DaemonConfig* config);
 
 // The effective configuration as YAML (every key, defaults included), for --print-config.
-// Reading it back gives the same configuration.
+// Numbers have 15 significant digits: reading it back gives the same configuration to that
+// precision, and printing that again gives the same text.
 std::string printDaemonConfig(const DaemonConfig& config);
 
 }  // namespace deltamap::daemon

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <thread>
 #include <cmath>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 #include "hal/lcm/channels.h"
@@ -253,7 +253,7 @@ void RtLoop::onLaserMissing(const core::Status& status, core::TimestampUs /*now_
   if (laser_fault_) parts_.base->stop();  // keep the base's watchdog fed with zeros
 }
 
-void RtLoop::commandBase(core::TimestampUs now_us) {
+void RtLoop::commandBase() {
   if (!options_.motion.enabled || stopped_for_good_) return;
   if (laser_fault_ || base_fault_) {
     ensureStopped("fault");
@@ -264,7 +264,12 @@ void RtLoop::commandBase(core::TimestampUs now_us) {
     ensureStopped("tracking lost");
     return;
   }
-  if (now_us - scan_.stamp_us > msToUs(options_.loop.max_scan_age_ms)) {
+  // The scan's age beyond the usual delivery delay: laser stamps and the loop's clock may
+  // differ by a constant (the world server stamps scans on the robot's clock with its
+  // scenario offset; LcmClock runs on the team's simulated time), so the smallest recent
+  // delivery delay is the reference.
+  const std::int64_t age_us = parts_.clock->now() - scan_.stamp_us - min_delivery_us_;
+  if (age_us > msToUs(options_.loop.max_scan_age_ms)) {
     ++counters_.stale_scans;
     ensureStopped("scan older than max_scan_age_ms (loop late)");
     return;
@@ -298,7 +303,12 @@ void RtLoop::onScan(core::TimestampUs now_us) {
   have_scan_ = true;
   parts_.mapper->onScan(scan_);
   policy_.onScan(scan_);
-  commandBase(now_us);
+  const std::int64_t delivery_us = now_us - scan_.stamp_us;
+  if (delivery_us < min_delivery_us_ || ++scans_since_min_delivery_ > 3000) {
+    min_delivery_us_ = delivery_us;  // re-learnt every 3000 scans (a clock may step)
+    scans_since_min_delivery_ = 0;
+  }
+  commandBase();
 }
 
 void RtLoop::recordJob(const core::LocalDeltaMappingJob& job, std::uint64_t accepted_before,

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -34,7 +35,7 @@ struct StartPose {
 struct RtLoopOptions {
   int robot_id = 0;
   LoopOptions loop;
-  MotionConfig motion;  // motion.enabled false: the base is never commanded
+  MotionConfig motion;             // motion.enabled false: the base is never commanded
   double snapshot_period_s = 0.0;  // robot clock; 0: no periodic snapshots
   StartPose start;
   int max_inbound_per_cycle = 64;  // received messages handed to the exchange per cycle
@@ -98,10 +99,12 @@ struct LastJob {
 // command to the base unless tracking is lost, a fault holds, or the scan is older than
 // max_scan_age_ms (then the base is stopped); hand a ready Δ-mapping job to the worker and
 // apply a finished one; received team messages to the exchange, its outbox to the transport;
-// pose (10 Hz), status (1 Hz) and periodic snapshots. Faults: no verified scan for
-// laser_fault_after_ms of waiting, or a laser re-initialising (a pulled cable), or no odometry
-// for base_fault_after_ms: the base is stopped and the status says MODE_FAULT until the device
-// delivers again. Everything is reserved at construction; a cycle allocates nothing.
+// pose (10 Hz), status (1 Hz) and periodic snapshots. A scan's age is measured beyond the
+// smallest recent delivery delay (laser stamps and the loop's clock may differ by a constant).
+// Faults: no verified scan for laser_fault_after_ms of waiting, or a laser re-initialising (a
+// pulled cable), or no odometry for base_fault_after_ms: the base is stopped and the status says
+// MODE_FAULT until the device delivers again. Everything is reserved at construction; a cycle
+// allocates nothing.
 class RtLoop {
  public:
   // Reserves buffers and registers the status counters; fails on a bad counter set.
@@ -137,7 +140,7 @@ class RtLoop {
   void drainOdometry(core::TimestampUs now_us);
   void onScan(core::TimestampUs now_us);
   void onLaserMissing(const core::Status& status, core::TimestampUs now_us);
-  void commandBase(core::TimestampUs now_us);
+  void commandBase();
   void ensureStopped(const char* why);
   void serviceJobs(core::TimestampUs now_us);
   void recordJob(const core::LocalDeltaMappingJob& job, std::uint64_t accepted_before,
@@ -167,6 +170,8 @@ class RtLoop {
   bool stopped_for_good_ = false;
   bool was_stalled_ = false;
   std::int64_t laser_waited_ms_ = 0;
+  std::int64_t min_delivery_us_ = std::numeric_limits<std::int64_t>::max() / 2;
+  int scans_since_min_delivery_ = 0;
   core::TimestampUs start_us_ = 0;
   core::TimestampUs last_odometry_us_ = 0;
   core::TimestampUs pose_due_us_ = -1;

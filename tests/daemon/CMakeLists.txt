@@ -1,1 +1,1 @@
-deltamap_add_parts(support config persistence transport rt_loop)
+deltamap_add_parts(support config persistence transport rt_loop app)

@@ -1,0 +1,26 @@
+# deltamapd as robot r2 of the simulated warehouse team (config/demo.yaml), its laser, base
+# and clock served by deltamap-world over LCM at a multiple of real time:
+#   deltamap-world config/demo.yaml --speed 5 --out demo-out/world &
+#   deltamapd config/deltamapd/sim-r2.yaml
+# deltamap-world serves the scenario's robot i as robot id i (--first-id 1) and writes the
+# robots' prior map M0 as world_initial.yaml into its --out folder; --map points elsewhere.
+# Relative paths are resolved against this file's folder (here: the repository's demo-out/).
+robot_id: 2
+map_file: ../../demo-out/world/world_initial.yaml
+initial_pose: [17.5, 17.5, 1.5707963267948966]   # the scenario's start (heading in radians)
+lcm_url: "udpm://239.255.76.67:7667?ttl=0"
+hal:
+  laser: lcm
+  base: lcm
+  channel_prefix: SIM
+mapping:
+  time_map: {forgetting_time_s: 600}
+  tracker:
+    T_robot_laser: [0.16, 0.0, 0.0]   # laser.mount_x_m of the scenario
+motion:
+  seed: 2
+  scan_period_s: 0.1                  # the scenario's 10 Hz laser
+persistence:
+  snapshot_dir: ../../demo-out/r2/snapshots
+  snapshot_period_s: 60
+  output_dir: ../../demo-out/r2
