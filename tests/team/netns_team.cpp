@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -169,7 +170,8 @@ Status NetnsTeam::addRobot(int k) {
   const pid_t pid = ::fork();
   if (pid < 0) return failure(std::string("fork: ") + std::strerror(errno));
   if (pid == 0) {
-    // The anchor: holds robot k's namespace until the harness kills it.
+    // The anchor: holds robot k's namespace until the harness kills it (or the test dies).
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     ::close(ready[0]);
     const char ok = ::unshare(CLONE_NEWNET) == 0 ? 1 : 0;
     if (::write(ready[1], &ok, 1) != 1) ::_exit(1);
@@ -223,6 +225,7 @@ core::Result<std::unique_ptr<Process>> NetnsTeam::spawn(int k, const std::string
   const pid_t pid = ::fork();
   if (pid < 0) return failure(std::string("fork: ") + std::strerror(errno));
   if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test killed mid-run takes its processes along
     if (ns_fd >= 0 && ::setns(ns_fd, CLONE_NEWNET) != 0) ::_exit(126);
     const int log = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (log >= 0) {

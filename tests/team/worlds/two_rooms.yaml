@@ -1,7 +1,8 @@
 # The multi-process team tests' world: two 12 m x 12 m rooms with no door between them, so a
 # change in room A is seen by r1 only and can reach r2 and r3 (room B) only over the network.
 # Room A holds one 1.5 m container, removed by the forklift at forklift.start_s (the only
-# change: the next would come after 1e5 s); pillars give the pose tracker structure.
+# change: the next would come after 1e5 s; a clearance of 0.1 m so that r1 wandering near it
+# does not postpone it); pillars give the pose tracker structure.
 scenario:
   name: two-rooms
   seed: 7
@@ -32,7 +33,7 @@ scenario:
   record_period_s: 1.0
   acceptance_period_s: 30
   snapshot_period_s: 0
-  forklift: {period_s: 100000, start_s: 40, clearance_m: 1.0, add_probability: 0.0}
+  forklift: {period_s: 100000, start_s: 40, clearance_m: 0.1, add_probability: 0.0}
   network: {latency_s: 0.005, jitter_s: 0.002, loss_probability: 0.0}
   dynamics:
     wheel_base_m: 0.33
