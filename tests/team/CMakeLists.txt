@@ -16,3 +16,16 @@ deltamap_test(netns_team_test
   LABELS team integration
   TIMEOUT 300)
 add_dependencies(netns_team_test team_lcm_probe)
+# The team itself: deltamap-world + three deltamapd + deltamap-view's monitor.
+deltamap_library(deltamap_test_team_run
+  SOURCES team_run.cpp
+  PUBLIC_DEPS deltamap_test_team_harness deltamap_tools_view deltamap_simulator_batch_runner
+              deltamap_hal_files)
+target_compile_definitions(deltamap_test_team_run PRIVATE
+  DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+deltamap_test(team_test
+  SOURCES team_test.cpp
+  DEPS deltamap_test_team_run yaml-cpp
+  LABELS team integration slow
+  TIMEOUT 900)
+add_dependencies(team_test deltamap-world deltamapd team_lcm_probe)

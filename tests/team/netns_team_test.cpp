@@ -18,12 +18,24 @@ namespace {
 const std::string kProbe = std::string(DELTAMAP_BINARY_DIR) + "/tests/team_lcm_probe";
 
 // A fresh folder for this test's logs (CTest runs tests in parallel).
-std::string uniqueDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/" + name + "." + std::to_string(::getpid());
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
+// A fresh folder for one test's logs and outputs (CTest runs tests in parallel), removed when
+// the test passed and kept for a look when it failed.
+struct TestDir {
+  explicit TestDir(const std::string& name)
+      : path(::testing::TempDir() + "/" + name + "." + std::to_string(::getpid())) {
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TestDir() {
+    if (!::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    } else {
+      std::printf("logs and outputs kept in %s\n", path.c_str());
+    }
+  }
+  std::string path;
+};
 
 // Waits (bounded, real time) until the process's log holds `text`.
 bool logHas(const Process& p, const std::string& text, int timeout_ms = 20000) {
@@ -66,7 +78,8 @@ int ones(const std::string& bitmap) {
 // receivers must lose independently (a shared lo would lose the same datagrams for everyone).
 TEST(NetnsTeamTest, LossIsPerReceiverAndOnlyOnTeamChannels) {
   DELTAMAP_REQUIRE_NETNS("NetnsTeamTest.LossIsPerReceiverAndOnlyOnTeamChannels");
-  const std::string dir = uniqueDir("netns_team_loss");
+  const TestDir test_dir("netns_team_loss");
+  const std::string& dir = test_dir.path;
   auto created = NetnsTeam::create(3, dir);
   ASSERT_TRUE(created.isOk()) << created.status().toString();
   NetnsTeam& team = **created;
@@ -139,7 +152,8 @@ TEST(NetnsTeamTest, LossIsPerReceiverAndOnlyOnTeamChannels) {
 // same namespace works (what the restart test of the daemons relies on).
 TEST(NetnsTeamTest, ProcessesRestartInTheirNamespace) {
   DELTAMAP_REQUIRE_NETNS("NetnsTeamTest.ProcessesRestartInTheirNamespace");
-  const std::string dir = uniqueDir("netns_team_restart");
+  const TestDir test_dir("netns_team_restart");
+  const std::string& dir = test_dir.path;
   auto created = NetnsTeam::create(2, dir);
   ASSERT_TRUE(created.isOk()) << created.status().toString();
   NetnsTeam& team = **created;

@@ -1,0 +1,456 @@
+// The team as separate processes over real LCM UDP multicast: deltamap-world in the test's
+// private namespace, three deltamapd, each in its own network namespace (tests/team/netns_team.h),
+// loss injected with nftables, and deltamap-view's TeamMonitor listening in the hub. The tests
+// never assert on wall-clock time: waits are bounded generously and the measured times are
+// printed as "[ figure ]" lines.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "deltamap/header_t.hpp"
+#include "deltamap/map_tiles_t.hpp"
+#include "deltamap/robot_status_t.hpp"
+#include "deltamap/tile_digest_t.hpp"
+#include "deltamap/tile_request_t.hpp"
+#include "hal/lcm/channels.h"
+#include "hal/lcm/tile_batch.h"
+#include "hal/lcm/tile_codec.h"
+#include "tests/team/netns_team.h"
+#include "tests/team/team_run.h"
+
+namespace deltamap::team {
+namespace {
+
+const std::string kSource = DELTAMAP_SOURCE_DIR;
+const std::string kTwoRooms = kSource + "/tests/team/worlds/two_rooms.yaml";
+const std::string kDaemonConfig = kSource + "/config/deltamapd/sim-r1.yaml";
+// The container the forklift removes in room A (two_rooms.yaml), and when.
+constexpr double kSlotX = 5.25, kSlotY = 5.25, kSlotSide = 1.5;
+constexpr double kChangeAtS = 40.0;
+// A change "seen": at least this many cells of r1's map around the slot differ from M0.
+constexpr int kSeenCells = 20;
+// Generous bounds on waiting (wall seconds); they only bound a broken run.
+constexpr double kStartTimeoutS = 120.0;
+constexpr double kReachTimeoutS = 400.0;
+// Polling the monitor while a change spreads (bounds the resolution of the measured times).
+constexpr int kPollMs = 5;
+
+#define DELTAMAP_REQUIRE_NETNS(test_name)                                                        \
+  if (!insidePrivateNetns()) {                                                                   \
+    const std::string missing = missingCapability();                                             \
+    if (!missing.empty()) GTEST_SKIP() << "no network namespaces here: " << missing;             \
+    ASSERT_EQ(runInPrivateNetns(test_name), 0) << "the run inside the namespace failed (above)"; \
+    return;                                                                                      \
+  }
+
+// A fresh folder for one test's logs and outputs (CTest runs tests in parallel), removed when
+// the test passed and kept for a look when it failed.
+struct TestDir {
+  explicit TestDir(const std::string& name)
+      : path(::testing::TempDir() + "/" + name + "." + std::to_string(::getpid())) {
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TestDir() {
+    if (!::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    } else {
+      std::printf("logs and outputs kept in %s\n", path.c_str());
+    }
+  }
+  std::string path;
+};
+
+double wallS() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+bool everyRobotMirrored(const tools::TeamMonitor& m, int robots) {
+  core::TriStateGrid map;
+  for (int id = 1; id <= robots; ++id) {
+    const daemon::MirroredMap* mirror = m.mirror().findSender(id);
+    if (mirror == nullptr || mirror->tilesReceived() < mirror->tiles_x * mirror->tiles_y) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Every robot tracking (its newest pose says so) and every map mirrored.
+bool teamReady(const tools::TeamMonitor& m, int robots) {
+  for (int id = 1; id <= robots; ++id) {
+    auto it = m.robots().find(id);
+    if (it == m.robots().end() || !it->second.has_pose ||
+        it->second.pose.tracking_state != deltamap::pose_t::TRACKING_OK) {
+      return false;
+    }
+  }
+  return everyRobotMirrored(m, robots) && m.truth().hasGeometry();
+}
+
+// One robot sees a change; how long until every map holds it cell for cell, at loss_percent %
+// of the team's datagrams dropped at each robot's receiver.
+void changeReachesEveryMap(int loss_percent, const std::string& name) {
+  const TestDir test_dir(name);
+  const std::string& dir = test_dir.path;
+  TeamRunOptions options;
+  options.scenario_path = kTwoRooms;
+  options.daemon_config = kDaemonConfig;
+  options.speed = 2.0;
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  for (int k = 0; k < run.robots(); ++k) ASSERT_TRUE(run.netns().setLoss(k, loss_percent).isOk());
+  ASSERT_TRUE(run.waitUntil([&](tools::TeamMonitor& m) { return teamReady(m, 3); }, kStartTimeoutS))
+      << "the team never got ready\n"
+      << run.logs();
+  const core::CellWindow slot = run.windowOf(kSlotX, kSlotY, kSlotSide, kSlotSide, 1);
+  double seen_wall = 0.0, seen_sim = 0.0;
+  ChangeReach at_seen;
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        at_seen = changeReach(m, run.prior(), slot, 1, 3);
+        if (at_seen.changed_cells < kSeenCells) return false;
+        seen_wall = wallS();
+        seen_sim = m.teamTimeS();
+        return true;
+      },
+      kReachTimeoutS, kPollMs))
+      << "r1 never mapped the removed container\n"
+      << run.logs();
+  ChangeReach held;
+  double held_wall = 0.0, held_sim = 0.0;
+  const bool reached = run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        held = changeReach(m, run.prior(), slot, 1, 3);
+        if (!held.heldByAll()) return false;
+        held_wall = wallS();
+        held_sim = m.teamTimeS();
+        return true;
+      },
+      kReachTimeoutS, kPollMs);
+  ASSERT_TRUE(reached) << "the change never reached every map: cells differing from r1's: r2 "
+                       << held.differing[1] << ", r3 " << held.differing[2] << "\n"
+                       << run.logs();
+  std::printf(
+      "[ figure ] loss %d %%: r1's change (%d cells of the %dx%d window, %d agree with the truth) "
+      "seen at %.1f s simulated; held by all three maps %.2f s simulated / %.2f s wall later "
+      "(monitor polled every %d ms)\n",
+      loss_percent, held.changed_cells, slot.width(), slot.height(), held.changed_agree_truth,
+      seen_sim, held_sim - seen_sim, held_wall - seen_wall, kPollMs);
+  EXPECT_GE(seen_sim, kChangeAtS);  // nothing "changed" before the forklift moved
+  EXPECT_GE(held.changed_agree_truth, held.changed_cells * 8 / 10)
+      << "r1's merged change is mostly wrong";
+  for (int k = 0; k < run.robots() && loss_percent > 0; ++k) {
+    auto c = run.netns().lossCounters(k);
+    ASSERT_TRUE(c.isOk());
+    std::printf("[ figure ] loss %d %%: r%d's receiver dropped %llu of %llu team datagrams\n",
+                loss_percent, k + 1, static_cast<unsigned long long>(c->dropped),
+                static_cast<unsigned long long>(c->team_packets));
+    EXPECT_GT(c->dropped, 0u);
+  }
+  std::string why;
+  EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
+  for (const char* r : {"r1", "r2", "r3"}) {
+    EXPECT_FALSE(std::filesystem::is_empty(dir + "/" + r + "/out")) << r << " wrote no map";
+  }
+}
+
+TEST(TeamTest, AChangeOneRobotSeesReachesEveryMapCellForCell) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.AChangeOneRobotSeesReachesEveryMapCellForCell");
+  changeReachesEveryMap(0, "team_change_0");
+}
+
+TEST(TeamTest, AChangeReachesEveryMapWith30PercentLoss) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.AChangeReachesEveryMapWith30PercentLoss");
+  changeReachesEveryMap(30, "team_change_30");
+}
+
+TEST(TeamTest, AChangeReachesEveryMapWith50PercentLoss) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.AChangeReachesEveryMapWith50PercentLoss");
+  changeReachesEveryMap(50, "team_change_50");
+}
+
+// kill -9 of r3 before the change, restart after it reached r1 and r2: r3 resumes from its
+// newest snapshot (no unreadable snapshot left behind) and catches up through anti-entropy.
+TEST(TeamTest, AKilledDaemonResumesFromItsSnapshotAndCatchesUp) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.AKilledDaemonResumesFromItsSnapshotAndCatchesUp");
+  const TestDir test_dir("team_kill9");
+  const std::string& dir = test_dir.path;
+  TeamRunOptions options;
+  options.scenario_path = kTwoRooms;
+  options.daemon_config = kDaemonConfig;
+  options.speed = 2.0;
+  options.snapshot_period_s = 5.0;
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  ASSERT_TRUE(run.waitUntil([&](tools::TeamMonitor& m) { return teamReady(m, 3); }, kStartTimeoutS))
+      << run.logs();
+  // Let r3 write a few snapshots, then kill it mid-run, before the change.
+  ASSERT_TRUE(
+      run.waitUntil([&](tools::TeamMonitor& m) { return m.teamTimeS() >= 25.0; }, kStartTimeoutS));
+  ASSERT_TRUE(run.killDaemon(2, SIGKILL));
+  const core::CellWindow slot = run.windowOf(kSlotX, kSlotY, kSlotSide, kSlotSide, 1);
+  ChangeReach reach;
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        reach = changeReach(m, run.prior(), slot, 1, 3);
+        return reach.mirrored && reach.changed_cells >= kSeenCells && reach.differing[1] == 0;
+      },
+      kReachTimeoutS, 100))
+      << "the change never reached r2 while r3 was down\n"
+      << run.logs();
+  // r3 was down, so its (stale) mirrored map lacks the change.
+  EXPECT_GT(reach.differing[2], 0);
+  double restart_sim = 0.0;
+  run.withMonitor([&](tools::TeamMonitor& m) { restart_sim = m.teamTimeS(); });
+  const double restart_wall = wallS();
+  ASSERT_TRUE(run.startDaemon(2).isOk());
+  ChangeReach held;
+  const bool caught_up = run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        held = changeReach(m, run.prior(), slot, 1, 3);
+        return held.heldByAll();
+      },
+      kReachTimeoutS);
+  ASSERT_TRUE(caught_up) << "r3 never caught up: " << held.differing[2] << " cells differ\n"
+                         << run.logs();
+  double caught_sim = 0.0;
+  run.withMonitor([&](tools::TeamMonitor& m) { caught_sim = m.teamTimeS(); });
+  std::printf(
+      "[ figure ] r3 restarted at %.1f s simulated; held the change %.1f s simulated / "
+      "%.1f s wall later\n",
+      restart_sim, caught_sim - restart_sim, wallS() - restart_wall);
+  const std::string log = run.daemonLog(2);
+  EXPECT_NE(log.find("resuming from snapshot"), std::string::npos) << log;
+  // After the restart r3 is localised (its pose error against the truth stays small).
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) { return m.teamTimeS() >= restart_sim + 20.0; }, 120.0));
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    const tools::MonitoredRobot& r3 = m.robots().at(3);
+    double sum = 0.0;
+    int n = 0;
+    for (const tools::ErrorSample& e : r3.errors) {
+      if (e.t_s > restart_sim + 5.0) {
+        sum += e.error_m;
+        ++n;
+      }
+    }
+    ASSERT_GT(n, 10);
+    std::printf("[ figure ] r3 after its restart: mean localisation error %.3f m over %d scans\n",
+                sum / n, n);
+    EXPECT_LT(sum / n, 0.3);
+  });
+  std::string why;
+  EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hostile messages.
+
+template <typename T>
+std::vector<std::uint8_t> encodeMessage(const T& msg) {
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(msg.getEncodedSize()));
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+deltamap::header_t hostileHeader(int sender, std::int64_t seq) {
+  deltamap::header_t h{};
+  h.schema_version = deltamap::header_t::SCHEMA_VERSION;
+  h.sender_id = sender;
+  h.seq = seq;
+  h.stamp_us = 1;
+  return h;
+}
+
+// A batch of `tiles` all-occupied, fresh tiles at the map's origin corner from `sender`, with the
+// given geometry and tracking state: merged, it would wall up that corner.
+std::vector<std::uint8_t> wallBatch(int sender, std::int64_t seq,
+                                    const core::GridGeometry& geometry, std::int8_t tracking,
+                                    int tiles) {
+  hal::TileCodec codec;
+  hal::TileBatchBuilder builder;
+  builder.reset(hostileHeader(sender, seq), hal::toWireGeometry(geometry), tracking, 1.0f);
+  std::vector<std::uint8_t> raw(hal::kMaxRawTileBytes);
+  for (int t = 0; t < tiles; ++t) {
+    const core::CellWindow w = hal::tileWindow(geometry, t, 0);
+    const int cells = w.width() * w.height();
+    const int code_bytes = (cells + 3) / 4;
+    for (int k = 0; k < code_bytes; ++k) raw[static_cast<std::size_t>(k)] = 0xAA;  // occupied
+    const int used = cells % 4;
+    if (used != 0) raw[static_cast<std::size_t>(code_bytes - 1)] &= (1 << (2 * used)) - 1;
+    std::fill(raw.begin() + code_bytes, raw.begin() + code_bytes + cells, 255);
+    hal::TileEntry entry;
+    codec.encodeRaw(raw.data(), cells, &entry);
+    entry.tile_x = t;
+    entry.tile_y = 0;
+    entry.width_cells = w.width();
+    entry.height_cells = w.height();
+    entry.version = 1000000;
+    builder.add(entry);
+  }
+  return encodeMessage(builder.message());
+}
+
+// Garbage, truncated, oversized and foreign-geometry messages (and batches from a robot that is
+// not tracking) on every channel a daemon listens to: the daemons keep running and tracking,
+// count them by reason (their own messages, looped back by multicast, too), and merge nothing
+// from them.
+TEST(TeamTest, HostileMessagesOnEveryChannelAreCountedAndNeverMerged) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.HostileMessagesOnEveryChannelAreCountedAndNeverMerged");
+  const TestDir test_dir("team_hostile");
+  const std::string& dir = test_dir.path;
+  TeamRunOptions options;
+  options.scenario_path = kTwoRooms;
+  options.daemon_config = kDaemonConfig;
+  options.speed = 2.0;
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  ASSERT_TRUE(run.waitUntil([&](tools::TeamMonitor& m) { return teamReady(m, 3); }, kStartTimeoutS))
+      << run.logs();
+  std::vector<std::map<std::string, std::int64_t>> before(4);
+  std::vector<std::size_t> poses_before(4, 0);
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    for (int id = 1; id <= 3; ++id) {
+      for (const auto& [name, value] : m.robots().at(id).counters) {
+        before[static_cast<std::size_t>(id)][name] = value;
+      }
+      poses_before[static_cast<std::size_t>(id)] = m.robots().at(id).errors.size();
+    }
+  });
+  const core::GridGeometry& ours = run.prior().geometry;
+  const core::GridGeometry foreign =
+      *core::GridGeometry::create({ours.origin().x_m + 0.5, ours.origin().y_m, 0.0},
+                                  ours.resolution(), ours.width(), ours.height());
+  const auto good_batch = wallBatch(9, 0, ours, deltamap::map_tiles_t::TRACKING_OK, 3);
+  std::vector<std::uint8_t> garbage(300);
+  for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<std::uint8_t>(i * 37);
+  deltamap::tile_digest_t digest{};
+  digest.header = hostileHeader(9, 0);
+  digest.geometry = hal::toWireGeometry(foreign);
+  digest.total_tiles = hal::tilesAlong(foreign.width()) * hal::tilesAlong(foreign.height());
+  digest.entry_count = 3;
+  digest.versions = {7, 7, 7};
+  deltamap::tile_request_t request{};
+  request.header = hostileHeader(9, 0);
+  request.target_id = 1;
+  request.tile_count = 2;
+  request.tile_index = {0, 1 << 30};  // beyond any map
+  // Oversized: two raw tiles do not fit one frame (checked decoders refuse > 1400 bytes).
+  std::vector<std::uint8_t> oversized = good_batch;
+  oversized.resize(3000, 0x55);
+  for (int round = 0; round < 10; ++round) {
+    const std::int64_t seq = 1 + round;
+    const std::vector<std::pair<std::string, std::vector<std::uint8_t>>> hostile = {
+        {hal::kChannelTiles, garbage},
+        {hal::kChannelTiles, std::vector<std::uint8_t>(good_batch.begin(), good_batch.end() - 9)},
+        {hal::kChannelTiles, oversized},
+        {hal::kChannelTiles, wallBatch(9, seq, foreign, deltamap::map_tiles_t::TRACKING_OK, 3)},
+        {hal::kChannelTiles, wallBatch(8, seq, ours, deltamap::map_tiles_t::TRACKING_LOST, 3)},
+        {hal::kChannelDigest, garbage},
+        {hal::kChannelDigest, encodeMessage(digest)},
+        {hal::kChannelTileRequest, garbage},
+        {hal::kChannelTileRequest, encodeMessage(request)},
+        {hal::simClockChannel("SIM"), garbage},
+    };
+    for (const auto& [channel, bytes] : hostile) run.publish(channel, bytes);
+    for (int id = 1; id <= 3; ++id) {
+      // The HAL's channels: a garbled scan and odometry for each robot.
+      run.publish(hal::simRobotChannel("SIM", id, hal::kSimScan), garbage);
+      run.publish(hal::simRobotChannel("SIM", id, hal::kSimOdom), garbage);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  // What each daemon counted since, by counter (status is 1 Hz of robot time).
+  auto delta = [&](const tools::TeamMonitor& m, int id, const std::string& name) {
+    const std::int64_t now = m.robots().at(id).counter(name);
+    std::int64_t was = 0;
+    for (const auto& [key, value] : before[static_cast<std::size_t>(id)]) {
+      if (key == name || (key.size() > name.size() &&
+                          key.compare(key.size() - name.size(), name.size(), name) == 0 &&
+                          key[key.size() - name.size() - 1] == '.')) {
+        was = value;
+      }
+    }
+    return now < 0 ? -1 : now - was;
+  };
+  // Per round every daemon got 5 malformed team messages (garbage tiles, digest and request,
+  // a truncated batch, a request for a tile beyond any map), 1 oversized batch (refused by the
+  // transport before decoding), 2 of a foreign geometry (tiles and digest) and 1 batch from a
+  // robot that is not tracking. UDP may lose a few: 80 % of each must be counted.
+  const std::vector<std::pair<std::string, int>> expected = {{"refused.malformed", 5 * 8},
+                                                             {"queue.inbound_oversized", 1 * 8},
+                                                             {"refused.foreign_geometry", 2 * 8},
+                                                             {"refused.not_tracking", 1 * 8}};
+  const bool counted = run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        for (int id = 1; id <= 3; ++id) {
+          for (const auto& [name, minimum] : expected) {
+            if (delta(m, id, name) < minimum) return false;
+          }
+        }
+        return true;
+      },
+      120.0);
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    for (int id = 1; id <= 3; ++id) {
+      const tools::MonitoredRobot& r = m.robots().at(id);
+      std::printf("[ figure ] r%d counted during the 10 hostile rounds:", id);
+      for (const auto& [name, value] : r.counters) {
+        const std::int64_t d = delta(m, id, name);
+        const bool health = name.find("refused.") != std::string::npos ||
+                            name.rfind("queue.", 0) == 0 || name.rfind("laser.", 0) == 0 ||
+                            name.rfind("scans_rejected", 0) == 0;
+        if (health && d > 0) std::printf(" %s +%lld", name.c_str(), static_cast<long long>(d));
+      }
+      std::printf("\n");
+      for (const auto& [name, minimum] : expected) {
+        EXPECT_GE(delta(m, id, name), minimum) << "r" << id << " " << name;
+      }
+      // Their own messages, looped back by multicast, are refused too.
+      EXPECT_GT(r.counter("refused.own_message"), 0) << id;
+      // Still tracking, still publishing poses.
+      EXPECT_GT(r.errors.size(), poses_before[static_cast<std::size_t>(id)] + 10) << id;
+      EXPECT_EQ(r.pose.tracking_state, +deltamap::pose_t::TRACKING_OK) << id;
+    }
+  });
+  EXPECT_TRUE(counted) << run.logs();
+  // Nothing walled up the corner tiles: every robot's map there is as before (M0).
+  const core::CellWindow corner{0, 0, 3 * 32, 32};
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    core::TriStateGrid map;
+    for (int id = 1; id <= 3; ++id) {
+      ASSERT_TRUE(m.robotMap(id, &map));
+      int walled = 0;
+      for (int cy = corner.y0; cy < corner.y1; ++cy) {
+        for (int cx = corner.x0; cx < corner.x1; ++cx) {
+          const std::int64_t i = ours.linear({cx, cy});
+          walled += map.cells[i] != run.prior().cells[i];
+        }
+      }
+      EXPECT_EQ(walled, 0) << "r" << id << " merged hostile cells";
+    }
+  });
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(run.daemon(k)->running()) << k;
+  std::string why;
+  EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
+}
+
+}  // namespace
+}  // namespace deltamap::team
