@@ -62,10 +62,23 @@ core::Result<std::unique_ptr<TeamRun>> TeamRun::start(const TeamRunOptions& opti
   run->thread_ = std::thread([r = run.get()] { r->monitorLoop(); });
 
   const std::string world_dir = dir + "/world";
-  auto world = run->netns_->spawn(
-      -1, "world",
-      {kBin + "/deltamap-world", options.scenario_path, "--speed", number(options.speed),
-       "--duration", "0", "--lcm-url", kLcmUrl, "--out", world_dir, "--progress-period", "10"});
+  std::vector<std::string> world_argv = {kBin + "/deltamap-world",
+                                         options.scenario_path,
+                                         "--speed",
+                                         options.serial ? "1" : number(options.speed),
+                                         "--duration",
+                                         "0",
+                                         "--lcm-url",
+                                         kLcmUrl,
+                                         "--out",
+                                         world_dir,
+                                         "--progress-period",
+                                         "10"};
+  if (options.serial) {
+    world_argv.insert(world_argv.end(), {"--serial", "--serial-dir", dir + "/dev"});
+  }
+  world_argv.insert(world_argv.end(), options.world_args.begin(), options.world_args.end());
+  auto world = run->netns_->spawn(-1, "world", world_argv);
   if (!world) return world.status();
   run->world_ = std::move(*world);
   const std::string prior_path = world_dir + "/world_initial.yaml";
@@ -120,6 +133,14 @@ Status TeamRun::startDaemon(int k, const std::vector<std::string>& extra_sets) {
                                    robot_dir + "/snapshots",
                                    "--output-dir",
                                    robot_dir + "/out"};
+  if (options_.serial) {
+    for (const std::string& set : {std::string("hal.laser=serial"), std::string("hal.base=serial"),
+                                   "hal.laser_port=" + dir_ + "/dev/" + spec.name + "-laser",
+                                   "hal.base_port=" + dir_ + "/dev/" + spec.name + "-base"}) {
+      argv.push_back("--set");
+      argv.push_back(set);
+    }
+  }
   if (options_.snapshot_period_s > 0.0) {
     argv.push_back("--set");
     argv.push_back("persistence.snapshot_period_s=" + number(options_.snapshot_period_s));

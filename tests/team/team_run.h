@@ -29,6 +29,10 @@ struct TeamRunOptions {
   double snapshot_period_s = 0.0;        // > 0: persistence.snapshot_period_s of every daemon
   std::vector<std::string> daemon_sets;  // extra "--set key=value" of every daemon
   bool monitor_requests = true;          // the monitor's mirror asks for missing tiles
+  // The world server with --serial (real time, speed 1): every daemon on the serial backend,
+  // its laser and base the world server's LMS200 / P2OS emulators on ptys.
+  bool serial = false;
+  std::vector<std::string> world_args;  // extra deltamap-world arguments
 };
 
 class TeamRun {

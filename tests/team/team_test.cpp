@@ -452,5 +452,208 @@ TEST(TeamTest, HostileMessagesOnEveryChannelAreCountedAndNeverMerged) {
   EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
 }
 
+// ---------------------------------------------------------------------------------------------
+// A scenario file with only the first robot of `path` (written into dir).
+std::string oneRobotScenario(const std::string& path, const std::string& dir) {
+  YAML::Node root = YAML::LoadFile(path);
+  YAML::Node robots = root["scenario"]["robots"];
+  YAML::Node first(YAML::NodeType::Sequence);
+  first.push_back(robots[0]);
+  root["scenario"]["robots"] = first;
+  const std::string out = dir + "/one_robot.yaml";
+  std::ofstream(out) << root;
+  return out;
+}
+
+// The world server's per-robot ground-truth CSV: (t_s, cmd_v_mps, cmd_w_radps) rows.
+struct CommandRow {
+  double t_s, v, w;
+};
+std::vector<CommandRow> commandRows(const std::string& csv_path) {
+  std::vector<CommandRow> rows;
+  std::ifstream in(csv_path);
+  std::string line;
+  std::getline(in, line);  // t_s,gt_x_m,gt_y_m,gt_theta_rad,odom_x_m,odom_y_m,odom_theta_rad,
+                           // cmd_v_mps,cmd_w_radps,stalled
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string field;
+    std::vector<double> f;
+    while (std::getline(ss, field, ',')) f.push_back(std::stod(field));
+    if (f.size() >= 9) rows.push_back({f[0], f[7], f[8]});
+  }
+  return rows;
+}
+
+// Hardware in the loop: a daemon on the serial backend against the world server's byte-exact
+// LMS200 and P2OS emulators (real time). Its laser cable is pulled (the pty closes) for 15 s:
+// the daemon reports the fault, stops the base and keeps it stopped, and when the laser is back
+// (a new device behind the same link, as after power-up) it re-initialises it and drives again.
+TEST(TeamTest, APulledLaserCableStopsTheBaseUntilTheLaserIsBack) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.APulledLaserCableStopsTheBaseUntilTheLaserIsBack");
+  const TestDir test_dir("team_laser_cable");
+  const std::string& dir = test_dir.path;
+  constexpr double kOutFromS = 30.0, kOutUntilS = 45.0;
+  TeamRunOptions options;
+  options.scenario_path = oneRobotScenario(kTwoRooms, dir);
+  options.daemon_config = kDaemonConfig;
+  options.serial = true;
+  options.world_args = {"--laser-outage",
+                        "r1:" + std::to_string(kOutFromS) + ":" + std::to_string(kOutUntilS)};
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  auto mode = [](const tools::TeamMonitor& m) {
+    auto it = m.robots().find(1);
+    return it == m.robots().end() || !it->second.has_status ? -1 : it->second.mode;
+  };
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        auto it = m.robots().find(1);
+        return it != m.robots().end() && it->second.has_pose &&
+               it->second.pose.tracking_state == deltamap::pose_t::TRACKING_OK &&
+               mode(m) == deltamap::robot_status_t::MODE_MONITORING;
+      },
+      kStartTimeoutS))
+      << "r1 never started tracking on the serial devices\n"
+      << run.logs();
+  std::int64_t faults_before = 0;
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    faults_before = std::max<std::int64_t>(0, m.robots().at(1).counter("laser.faults"));
+  });
+  // The cable goes: the daemon reports a fault.
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) { return mode(m) == deltamap::robot_status_t::MODE_FAULT; },
+      kOutUntilS + 30.0))
+      << "r1 never reported the laser fault\n"
+      << run.logs();
+  std::int64_t faults = 0;
+  run.withMonitor(
+      [&](tools::TeamMonitor& m) { faults = m.robots().at(1).counter("laser.faults"); });
+  EXPECT_GT(faults, faults_before);
+  // It comes back: the daemon recovers by itself.
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor& m) {
+        return mode(m) != deltamap::robot_status_t::MODE_FAULT && mode(m) != -1 &&
+               m.robots().at(1).pose.tracking_state == deltamap::pose_t::TRACKING_OK;
+      },
+      120.0))
+      << "r1 never recovered from the laser fault\n"
+      << run.logs();
+  // Let it drive a while, then stop everything (the world server writes its CSV).
+  std::this_thread::sleep_for(std::chrono::seconds(10));
+  std::string why;
+  EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
+  const std::vector<CommandRow> rows = commandRows(dir + "/world/robot_r1_truth.csv");
+  ASSERT_GT(rows.size(), 20u);
+  // Before the outage it drove; from some moment in the outage until its end the base got no
+  // motion at all; after it, it drove again.
+  bool drove_before = false, drove_after = false;
+  double stopped_at = -1.0;
+  for (const CommandRow& r : rows) {
+    const bool moving = r.v != 0.0 || r.w != 0.0;
+    if (r.t_s < kOutFromS && moving) drove_before = true;
+    if (r.t_s >= kOutFromS && r.t_s < kOutUntilS) {
+      if (!moving && stopped_at < 0.0) stopped_at = r.t_s;
+      if (moving) stopped_at = -1.0;  // moving again inside the outage: not stopped (yet)
+    }
+    if (r.t_s > kOutUntilS && moving) drove_after = true;
+  }
+  EXPECT_TRUE(drove_before);
+  ASSERT_GE(stopped_at, 0.0) << "the base was still commanded to move at the end of the outage";
+  std::printf(
+      "[ figure ] laser cable pulled at %.0f s: base stopped by %.1f s (rows every %.1f s) "
+      "and kept stopped until the laser came back at %.0f s\n",
+      kOutFromS, stopped_at, rows[1].t_s - rows[0].t_s, kOutUntilS);
+  EXPECT_LT(stopped_at, kOutUntilS - 5.0) << "stopped only at the very end of the outage";
+  EXPECT_TRUE(drove_after) << "the base never moved again after the laser came back";
+}
+
+// The documented record / replay commands (scripts/team-log.sh): a run recorded with lcm-logger,
+// then robot 1's sensors replayed from the log into a fresh daemon with lcm-logplayer. The
+// replayed daemon localises on the recorded scans as the live one did (the monitor pairs its
+// poses with the recorded truth) and writes its map at the end.
+TEST(TeamTest, ARecordedRunReplaysIntoADaemon) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.ARecordedRunReplaysIntoADaemon");
+  const TestDir test_dir("team_replay");
+  const std::string& dir = test_dir.path;
+  const std::string script = kSource + "/scripts/team-log.sh";
+  const std::string log = dir + "/run.lcmlog";
+  TeamRunOptions options;
+  options.scenario_path = oneRobotScenario(kTwoRooms, dir);
+  options.daemon_config = kDaemonConfig;
+  options.speed = 2.0;
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  auto recorder =
+      run.netns().spawn(-1, "record", {"/bin/bash", script, "record", log, "--lcm-url", kLcmUrl});
+  ASSERT_TRUE(recorder.isOk());
+  ASSERT_TRUE(
+      run.waitUntil([&](tools::TeamMonitor& m) { return m.teamTimeS() >= 30.0; }, kStartTimeoutS))
+      << run.logs();
+  std::size_t live_pairs = 0;
+  double live_sum = 0.0;
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    for (const tools::ErrorSample& e : m.robots().at(1).errors) live_sum += e.error_m;
+    live_pairs = m.robots().at(1).errors.size();
+  });
+  (*recorder)->signal(SIGINT);
+  ASSERT_TRUE((*recorder)->wait(20000));
+  std::string why;
+  ASSERT_TRUE(run.stopAll(&why)) << why;
+  ASSERT_GT(std::filesystem::file_size(log), 100000u) << (*recorder)->logTail();
+  ASSERT_GT(live_pairs, 100u);
+
+  // The replay, in robot 1's namespace (the monitor in the hub hears it).
+  const sim::RobotSpec& r1 = run.scenario().robots[0];
+  char pose[3][32];
+  std::snprintf(pose[0], sizeof(pose[0]), "%.9g", r1.start.x_m);
+  std::snprintf(pose[1], sizeof(pose[1]), "%.9g", r1.start.y_m);
+  std::snprintf(pose[2], sizeof(pose[2]), "%.9g", r1.start.theta_rad);
+  auto replay = run.netns().spawn(0, "replay",
+                                  {"/bin/bash",
+                                   script,
+                                   "replay",
+                                   log,
+                                   kDaemonConfig,
+                                   "--robot-id",
+                                   "1",
+                                   "--here",
+                                   "--lcm-url",
+                                   kLcmUrl,
+                                   "--build-dir",
+                                   DELTAMAP_BINARY_DIR,
+                                   "--",
+                                   "--map",
+                                   dir + "/world/world_initial.yaml",
+                                   "--initial-pose",
+                                   pose[0],
+                                   pose[1],
+                                   pose[2],
+                                   "--output-dir",
+                                   dir + "/replay-out",
+                                   "--snapshot-dir",
+                                   dir + "/replay-snapshots"});
+  ASSERT_TRUE(replay.isOk());
+  int status = -1;
+  ASSERT_TRUE((*replay)->wait(300000, &status)) << (*replay)->logTail();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << (*replay)->logTail();
+  std::size_t pairs = 0;
+  double sum = 0.0;
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    const auto& errors = m.robots().at(1).errors;
+    for (std::size_t k = live_pairs; k < errors.size(); ++k) sum += errors[k].error_m;
+    pairs = errors.size() - live_pairs;
+  });
+  std::printf(
+      "[ figure ] live r1: %zu scans, mean error %.3f m; replayed into a new daemon: %zu "
+      "scans, mean error %.3f m\n",
+      live_pairs, live_sum / live_pairs, pairs, pairs > 0 ? sum / pairs : 0.0);
+  ASSERT_GT(pairs, live_pairs / 2) << (*replay)->logTail();
+  EXPECT_LT(sum / pairs, 0.1);
+  EXPECT_FALSE(std::filesystem::is_empty(dir + "/replay-out"));
+}
+
 }  // namespace
 }  // namespace deltamap::team
