@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.01, 3600.0));
   app.add_option("--metrics", metrics_dir,
                  "at exit write localization_error*.csv/.png, acceptance_index.csv/.png, "
-                 "bytes.csv and dispatch.csv here");
+                 "acceptance_initial_truth.csv, bytes.csv and dispatch.csv here");
   app.add_option("--duration", duration_s, "stop after this many team seconds (0: at a signal)")
       ->capture_default_str();
   app.add_option("--panel", panel_px, "width of each panel in pixels")
@@ -86,6 +86,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--error-period", options.error_period_s,
                  "bins of the team-mean localisation error (eq. 5)")
+      ->capture_default_str();
+  app.add_option("--forgetting-time", options.forgetting_time_s,
+                 "the robots' time-map forgetting time C_t, s (decays the drawn time-maps)")
       ->capture_default_str();
   app.add_flag("--passive", passive, "never ask the robots for tiles (listen only)");
   app.add_flag("--quiet", quiet, "no progress line");

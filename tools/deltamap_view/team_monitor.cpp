@@ -10,6 +10,7 @@
 
 #include "core/grid/acceptance_index.h"
 #include "deltamap/header_t.hpp"
+#include "deltamap/tile_request_t.hpp"
 #include "hal/lcm/channels.h"
 #include "hal/lcm/checked_decode.h"
 #include "hal/lcm/tile_batch.h"
@@ -95,6 +96,13 @@ std::uint64_t wireBytes(const std::string& channel, std::size_t payload_bytes) {
   return ip_payload + 20 * fragments;
 }
 
+daemon::MapMirrorOptions TeamMonitorOptions::viewMirrorOptions() {
+  daemon::MapMirrorOptions o;
+  o.max_request_tiles = deltamap::tile_request_t::MAX_TILES;
+  o.request_interval_s = 0.25;
+  return o;
+}
+
 Status TeamMonitorOptions::validate() const {
   if (sim_prefix.empty()) return core::invalidArgument("sim prefix is empty");
   if (!(error_period_s > 0.0 && error_period_s <= 3600.0)) {
@@ -108,6 +116,9 @@ Status TeamMonitorOptions::validate() const {
   }
   if (!(tile_highlight_s >= 0.0 && tile_highlight_s <= 3600.0)) {
     return core::invalidArgument("tile highlight must be in [0, 3600] s");
+  }
+  if (!(forgetting_time_s > 0.0 && forgetting_time_s <= 1e7)) {
+    return core::invalidArgument("forgetting time must be in (0, 1e7] s");
   }
   return mirror.validate();
 }
@@ -180,9 +191,15 @@ void TeamMonitor::onMessage(const std::string& channel, const std::uint8_t* data
       }
       MonitoredRobot& r = robot(tiles_msg_.header.sender_id);
       const double now_s = teamTimeS();
+      const int tiles_x = hal::tilesAlong(tiles_msg_.geometry.width_cells);
+      const std::size_t tiles =
+          static_cast<std::size_t>(tiles_x) * hal::tilesAlong(tiles_msg_.geometry.height_cells);
+      if (r.tile_arrival_s.size() != tiles) r.tile_arrival_s.assign(tiles, -1.0);
       for (int i = 0; i < tiles_msg_.tile_count; ++i) {
         r.arrivals.push_back({now_s, tiles_msg_.tile_x[i], tiles_msg_.tile_y[i],
                               tiles_msg_.width_cells[i], tiles_msg_.height_cells[i]});
+        r.tile_arrival_s[static_cast<std::size_t>(tiles_msg_.tile_y[i]) * tiles_x +
+                         tiles_msg_.tile_x[i]] = now_s;
       }
       while (r.arrivals.size() > 4096) r.arrivals.pop_front();
     }
@@ -202,6 +219,10 @@ void TeamMonitor::onMessage(const std::string& channel, const std::uint8_t* data
     if (!sim::checkedDecodeTruthTiles(data, size, &tiles_msg_, &scratch_).isOk() ||
         !truth_.apply(tiles_msg_).isOk()) {
       ++refused_[channel];
+    }
+    if (!has_initial_truth_ && truth_.tilesReceived() == truth_.tileCount()) {
+      has_initial_truth_ = true;
+      initial_truth_ = truth_.grid();
     }
     return;
   }
@@ -317,12 +338,19 @@ bool TeamMonitor::robotMap(int id, core::TriStateGrid* out) const {
 void TeamMonitor::sampleAcceptance() {
   if (!truth_.hasGeometry()) return;
   const double now_s = teamTimeS();
+  if (has_initial_truth_ && initial_truth_.geometry.sameAs(truth_.grid().geometry)) {
+    if (auto a = core::acceptanceIndex(initial_truth_, truth_.grid())) {
+      m0_acceptance_.push_back({now_s, a->index(), a->agree, a->disagree, 0, 0});
+    }
+  }
   core::TriStateGrid map;
   for (auto& [id, r] : robots_) {
+    const daemon::MirroredMap* m = mirror_->findSender(id);
+    // A partly mirrored map would score its missing tiles as unknown: only whole maps count.
+    if (m == nullptr || m->tilesReceived() < m->tiles_x * m->tiles_y) continue;
     if (!robotMap(id, &map) || !map.geometry.sameAs(truth_.grid().geometry)) continue;
     auto a = core::acceptanceIndex(map, truth_.grid());
     if (!a) continue;
-    const daemon::MirroredMap* m = mirror_->findSender(id);
     AcceptanceSample s;
     s.t_s = now_s;
     s.index = a->index();
@@ -483,6 +511,13 @@ Status TeamMonitor::writeMetrics(const std::string& dir) const {
     }
   }
   if (Status s = close("acceptance_index.csv", f); !s) return s;
+  if (Status s = open("acceptance_initial_truth.csv", &f); !s) return s;
+  std::fprintf(f, "t_s,acceptance_index,agree,disagree\n");
+  for (const AcceptanceSample& a : m0_acceptance_) {
+    std::fprintf(f, "%.3f,%.5f,%lld,%lld\n", a.t_s, a.index, static_cast<long long>(a.agree),
+                 static_cast<long long>(a.disagree));
+  }
+  if (Status s = close("acceptance_initial_truth.csv", f); !s) return s;
   // Traffic.
   if (Status s = open("bytes.csv", &f); !s) return s;
   std::fprintf(f, "channel,sender,messages,payload_bytes,wire_bytes\n");
@@ -518,11 +553,15 @@ Status TeamMonitor::writeMetrics(const std::string& dir) const {
     std::size_t j = static_cast<std::size_t>(k);
     for (const ErrorBin& b : bins) e.points.emplace_back(b.t_s, b.robot_mean_m[j]);
     error_series.push_back(std::move(e));
-    PlotSeries a{robotName(id), robotColour(k), {}, 2};
+    // Thinner for each further robot, so maps that agree (overlapping lines) stay visible.
+    PlotSeries a{robotName(id), robotColour(k), {}, std::max(1, 2 * (3 - k))};
     for (const AcceptanceSample& s : r.acceptance) a.points.emplace_back(s.t_s, s.index);
     acceptance_series.push_back(std::move(a));
     ++k;
   }
+  PlotSeries m0{"initial map", cv::Scalar(150, 150, 150), {}, 1};
+  for (const AcceptanceSample& s : m0_acceptance_) m0.points.emplace_back(s.t_s, s.index);
+  acceptance_series.push_back(std::move(m0));
   PlotSeries team{"team (eq. 5)", cv::Scalar(0, 0, 0), {}, 2};
   for (const ErrorBin& b : bins) team.points.emplace_back(b.t_s, b.team_mean_m);
   error_series.push_back(std::move(team));
@@ -535,7 +574,9 @@ Status TeamMonitor::writeMetrics(const std::string& dir) const {
     return s;
   }
   PlotOptions ao;
-  ao.title = "acceptance index of each robot's map vs the ground truth (Birk & Carpin)";
+  ao.title =
+      "acceptance index vs the ground truth (Birk & Carpin): each robot's map, and the "
+      "initial map never updated";
   if (Status s = writePng(dir + "/acceptance_index.png", drawLinePlot(acceptance_series, ao)); !s) {
     return s;
   }
@@ -639,14 +680,23 @@ cv::Mat cellImage(const core::TriStateGrid& grid, const core::TriStateGrid* trut
   return img;
 }
 
-// The paper's Fig. 3 colours: black = just seen (T = 1), white = forgotten (T = 0).
-cv::Mat timeImage(const daemon::MirroredMap& m) {
+// The paper's Fig. 3 colours: black = just seen (T = 1), white = forgotten (T = 0). Each tile's
+// values as sent, decayed by eq. 3 (exp(-age / C_t) for small steps) since the tile arrived.
+cv::Mat timeImage(const daemon::MirroredMap& m, const std::vector<double>& arrival_s, double now_s,
+                  double forgetting_time_s) {
   const core::GridGeometry& g = m.geometry;
   cv::Mat img(g.height(), g.width(), CV_8UC3);
+  const bool aged = arrival_s.size() == static_cast<std::size_t>(m.tiles_x) * m.tiles_y;
   for (int cy = 0; cy < g.height(); ++cy) {
     auto* row = img.ptr<cv::Vec3b>(g.height() - 1 - cy);
     for (int cx = 0; cx < g.width(); ++cx) {
-      const std::uint8_t v = static_cast<std::uint8_t>(255 - m.time_values[g.linear({cx, cy})]);
+      double factor = 1.0;
+      if (aged) {
+        const double t = arrival_s[static_cast<std::size_t>(cy / 32) * m.tiles_x + cx / 32];
+        if (t >= 0.0 && now_s > t) factor = std::exp(-(now_s - t) / forgetting_time_s);
+      }
+      const double value = m.time_values[g.linear({cx, cy})] * factor;
+      const auto v = static_cast<std::uint8_t>(255 - std::lround(value));
       row[cx] = cv::Vec3b(v, v, v);
     }
   }
@@ -757,7 +807,10 @@ cv::Mat TeamMonitor::render(int panel_px) const {
       drawTrace(&map_img, f, r.trace, colour, 1);
       if (r.has_truth) drawPose(&map_img, f, r.truth, cv::Scalar(60, 160, 60), false);
       if (r.has_pose) drawPose(&map_img, f, r.pose, colour, true);
-      cv::Mat time_img = scaled(timeImage(*m), scale);
+      cv::Mat time_img =
+          scaled(timeImage(*m, r.tile_arrival_s, now_s, options_.forgetting_time_s), scale);
+      cv::putText(time_img, "time-map as sent, decayed since (black: just seen)", cv::Point(4, 14),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 140, 255), 1, cv::LINE_AA);
       if (r.has_pose) drawPose(&time_img, f, r.pose, colour, true);
       cv::Mat stacked;
       cv::vconcat(map_img, time_img, stacked);

@@ -32,7 +32,14 @@ struct TeamMonitorOptions {
   double acceptance_period_s = 10.0;  // team time between acceptance-index samples
   double trace_step_m = 0.05;         // trace points at least this far apart
   double tile_highlight_s = 3.0;      // a tile that arrived is outlined this long (team time)
-  daemon::MapMirrorOptions mirror;    // the robots' maps, as they send them
+  // The robots' forgetting time C_t (mapping.time_map.forgetting_time_s): a mirrored time-map
+  // value is drawn decayed by eq. 3 since its tile arrived (robots send tiles when their
+  // tri-state changes or on request, not as the time-map fades).
+  double forgetting_time_s = 600.0;
+  daemon::MapMirrorOptions mirror = viewMirrorOptions();  // the robots' maps, as they send them
+  // The mirror of a viewer: asks for a robot's whole map at once (320 tiles per request, every
+  // 0.25 s), where a robot's own exchange asks in smaller steps.
+  static daemon::MapMirrorOptions viewMirrorOptions();
   core::Status validate() const;
 };
 
@@ -83,7 +90,8 @@ struct MonitoredRobot {
   std::vector<std::pair<std::string, std::int64_t>> counters;  // newest status
   std::vector<ErrorSample> errors;
   std::vector<AcceptanceSample> acceptance;
-  std::deque<TileArrival> arrivals;  // newest last, pruned after tile_highlight_s
+  std::deque<TileArrival> arrivals;    // newest last, pruned after tile_highlight_s
+  std::vector<double> tile_arrival_s;  // per tile of its map: team time it last arrived (-1)
   // Pairing of poses and truths by stamp (each holds the other's unmatched recent samples).
   std::deque<PoseSample> unpaired_poses, unpaired_truths;
   // Counter by name (suffix match "x" or "*.x"); -1 when the status has none.
@@ -129,9 +137,15 @@ class TeamMonitor {
   const std::map<std::pair<std::string, int>, Traffic>& traffic() const { return traffic_; }
   // Messages that failed checked decoding, by channel.
   const std::map<std::string, std::uint64_t>& refused() const { return refused_; }
+  // The ground truth as it was when the monitor first held all of it (before any change, when
+  // the monitor starts with the world), and the acceptance index of that map against the truth
+  // over time: what a robot that never updated its map would score.
+  bool hasInitialTruth() const { return has_initial_truth_; }
+  const std::vector<AcceptanceSample>& initialTruthAcceptance() const { return m0_acceptance_; }
   // Robot id's mirrored map as a tri-state grid; false when none (or no geometry yet).
   bool robotMap(int id, core::TriStateGrid* out) const;
-  // Samples the acceptance index of every robot now (also done every acceptance_period_s).
+  // Samples the acceptance index of every robot whose whole map is mirrored (and of the
+  // initial truth) now; also done every acceptance_period_s.
   void sampleAcceptance();
 
   // Team-mean localisation error (eq. 5 with r = 1) per error_period_s bin: rows of
@@ -180,6 +194,9 @@ class TeamMonitor {
   core::TimestampUs wall_start_us_ = 0;
   core::TimestampUs wall_now_us_ = 0;
   double next_acceptance_s_ = 0.0;
+  bool has_initial_truth_ = false;
+  core::TriStateGrid initial_truth_;
+  std::vector<AcceptanceSample> m0_acceptance_;
   std::string truth_tiles_channel_;
   std::string truth_pose_prefix_;  // "<prefix>_R"
   std::string clock_channel_;

@@ -223,12 +223,22 @@ TEST(TeamMonitorTest, ScoresEachMirroredMapAgainstTheTruth) {
   ASSERT_TRUE(monitor->truth().hasGeometry());
   EXPECT_EQ(monitor->truth().tilesReceived(), 6);
   EXPECT_EQ(monitor->truth().grid().cells, world.truth.cells);
-  for (const auto& b : world.robotBatches(1)) feed(monitor.get(), hal::kChannelTiles, b);
+  ASSERT_TRUE(monitor->hasInitialTruth());
+  const auto robot_batches = world.robotBatches(1);
+  // Half of robot 1's map: not scored (its missing tiles would count as unknown).
+  for (int k = 0; k < 3; ++k) feed(monitor.get(), hal::kChannelTiles, robot_batches[k]);
+  monitor->sampleAcceptance();
+  EXPECT_TRUE(monitor->robots().at(1).acceptance.empty());
+  for (int k = 3; k < 6; ++k) feed(monitor.get(), hal::kChannelTiles, robot_batches[k]);
   core::TriStateGrid mirrored;
   ASSERT_TRUE(monitor->robotMap(1, &mirrored)) << "the mirror holds no map of robot 1";
   monitor->sampleAcceptance();
   const MonitoredRobot& r1 = monitor->robots().at(1);
   ASSERT_EQ(r1.acceptance.size(), 1u);
+  // The initial truth against the (unchanged) truth: a perfect score, twice sampled.
+  ASSERT_EQ(monitor->initialTruthAcceptance().size(), 2u);
+  EXPECT_EQ(monitor->initialTruthAcceptance()[1].index, 1.0);
+  EXPECT_EQ(monitor->initialTruthAcceptance()[1].disagree, 0);
   // 100 of 96 * 64 cells disagree; every cell is known in both.
   EXPECT_EQ(r1.acceptance[0].disagree, 100);
   EXPECT_EQ(r1.acceptance[0].agree, 96 * 64 - 100);
