@@ -92,3 +92,5 @@ endif()
 if(DELTAMAP_BUILD_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+# Install rules and the Debian package (CPack): `make package`.
+add_subdirectory(packaging)

@@ -12,7 +12,7 @@ DEMO_OUT    ?= demo-out
 SANITIZERS  ?= asan tsan
 
 .PHONY: all deps configure build test test-release test-asan test-tsan demo bench fuzz format \
-        format-check clean help
+        format-check clean help package
 
 all: build
 
@@ -22,6 +22,7 @@ help:
 	@echo "make bench   - run the benchmarks and print their figures"
 	@echo "make deps    - install the Debian packages (idempotent)"
 	@echo "make fuzz    - run the libFuzzer targets for FUZZ_SECONDS each (clang)"
+	@echo "make package - build the Debian package (deltamapd, tools, configs, systemd unit, lcm-spy)"
 	@echo "make format  - clang-format the tree"
 
 deps:
@@ -68,6 +69,11 @@ demo: build
 
 bench: build
 	@scripts/run-bench.sh $(BUILD)
+
+# The Debian package (CPack): $(BUILD)/deltamap_<version>_<arch>.deb.
+package: build
+	@cd $(BUILD) && cpack -G DEB
+	@ls -1 $(BUILD)/*.deb
 
 FUZZ_SECONDS ?= 60
 fuzz: deps

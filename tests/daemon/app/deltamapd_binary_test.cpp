@@ -4,6 +4,8 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -34,10 +36,12 @@ const std::string kBin = std::string(DELTAMAP_BINARY_DIR) + "/bin/";
 // A child process with stdout / stderr in files.
 class Process {
  public:
-  Process(const std::vector<std::string>& args, const std::string& out, const std::string& err)
+  Process(const std::vector<std::string>& args, const std::string& out, const std::string& err,
+          const std::vector<std::pair<std::string, std::string>>& env = {})
       : out_(out), err_(err) {
     pid_ = fork();
     if (pid_ == 0) {
+      for (const auto& [key, value] : env) setenv(key.c_str(), value.c_str(), 1);
       const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       dup2(o, 1);
@@ -323,6 +327,60 @@ TEST(DeltamapdBinaryTest, KillNineAtRandomMomentsNeverLeavesAnUnreadableSnapshot
   EXPECT_TRUE(std::filesystem::exists(dir.file("out/r4_timemap.png")));
   std::string why;
   EXPECT_GE(verifyAllSnapshots(snapshots, &why), 1) << why;
+  lms.signal(SIGTERM);
+  p2os.signal(SIGTERM);
+  lms.wait();
+  p2os.wait();
+}
+
+// Under systemd (Type=notify, WatchdogSec): READY=1 once running, WATCHDOG=1 while the loop
+// cycles, STOPPING=1 at SIGTERM. The test plays systemd's notification socket.
+TEST(DeltamapdBinaryTest, TellsSystemdItIsReadyPetsTheWatchdogAndSaysWhenStopping) {
+  TempFolder dir("deltamapd_notify");
+  const std::string laser = dir.file("laser"), base = dir.file("base");
+  Process lms({kBin + "deltamap-lms200-emulator", "--link", laser}, dir.file("lms.out"),
+              dir.file("lms.err"));
+  Process p2os({kBin + "deltamap-p2os-emulator", "--link", base}, dir.file("p2os.out"),
+               dir.file("p2os.err"));
+  ASSERT_TRUE(waitForFile(laser, 50) && waitForFile(base, 50));
+  const std::string socket_path = dir.file("notify");
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof(addr.sun_path), "%s", socket_path.c_str());
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  timeval tv{0, 100000};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  writeText(dir.file("robot.yaml"), "robot_id: 5\nmap_file: " + writeRoomMap(dir) +
+                                        "\nlcm_url: \"memq://\"\n"
+                                        "hal: {laser: serial, laser_port: " +
+                                        laser + ", laser_baud: 500000, base: serial, base_port: " +
+                                        base + "}\nmotion: {enabled: false}\n");
+  Process d({kBin + "deltamapd", dir.file("robot.yaml")}, dir.file("d.out"), dir.file("d.err"),
+            {{"NOTIFY_SOCKET", socket_path}, {"WATCHDOG_USEC", "400000"}});
+  int ready = 0, pets = 0, stopping = 0;
+  bool signalled = false;
+  for (int i = 0; i < 400 && stopping == 0; ++i) {  // up to ~40 s
+    char buffer[256];
+    const ssize_t n = ::recv(fd, buffer, sizeof(buffer) - 1, 0);
+    if (n > 0) {
+      buffer[n] = '\0';
+      const std::string m(buffer);
+      ready += m.find("READY=1") != std::string::npos;
+      pets += m.find("WATCHDOG=1") != std::string::npos;
+      stopping += m.find("STOPPING=1") != std::string::npos;
+    }
+    if (!signalled && pets >= 10) {
+      d.signal(SIGTERM);
+      signalled = true;
+    }
+  }
+  EXPECT_EQ(d.wait(), 0) << d.err();
+  ::close(fd);
+  EXPECT_EQ(ready, 1) << d.err();
+  EXPECT_GE(pets, 10);
+  EXPECT_EQ(stopping, 1);
   lms.signal(SIGTERM);
   p2os.signal(SIGTERM);
   lms.wait();
