@@ -47,7 +47,8 @@ test-release: build
 ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_test \
   delta_merge_test team_merge_test lms200_test hal_p2os_test serial_test hal_files_test \
   hal_carmen_test checked_decode_test tile_batch_test lcmtypes_test daemon_config_test \
-  fuzz_replay_test
+  fuzz_replay_test core_motion_test daemon_persistence_test daemon_transport_test \
+  daemon_rt_loop_test daemon_app_test
 test-asan: deps
 	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
@@ -57,7 +58,8 @@ test-asan: deps
 # TSan over the threaded parts (queues, serial ports, drivers against emulators, LCM HAL): the
 # test binaries labelled "threads".
 TSAN_TARGETS ?= core_types_test serial_test hal_p2os_test lcm_hal_test lms200_hil_test hil_p2os_test \
-  hal_backends_test world_server_test
+  hal_backends_test world_server_test daemon_persistence_test daemon_transport_test \
+  daemon_rt_loop_test daemon_app_test
 test-tsan: deps
 	@cmake -S . -B $(BUILD_TSAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=thread -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null

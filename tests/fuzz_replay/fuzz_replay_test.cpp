@@ -14,10 +14,12 @@
 #include "hal/carmen/carmen_log.h"
 #include "hal/files/pgm_codec.h"
 #include "hal/files/png_codec.h"
+#include "tests/fuzz/app_config_fuzz_body.h"
 #include "tests/fuzz/carmen_line_fuzz_body.h"
 #include "tests/fuzz/config_delta_mapper_fuzz_body.h"
 #include "tests/fuzz/files_fuzz_body.h"
 #include "tests/fuzz/lcm_checked_decode_fuzz_body.h"
+#include "tests/fuzz/persistence_snapshot_fuzz_body.h"
 #include "tests/fuzz/world_layout_fuzz_body.h"
 #include "tests/fuzz_replay/lcm_seeds.h"
 #include "tests/fuzz_replay/replay_mutator.h"
@@ -155,6 +157,32 @@ TEST(DeltaMapperOptionsFuzzReplayTest, NonScalarKeysAreRefused) {
     EXPECT_NE(status.message().find("not a plain name"), std::string::npos) << status.message();
     runOnce(daemon::fuzzDeltaMapperOptions, text);
   }
+}
+
+TEST(SnapshotFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
+  // An in-code seed from the encoder itself, besides the committed ones.
+  daemon::SnapshotHeader h;
+  h.geometry = *core::GridGeometry::create({0, 0, 0}, 0.1, 5, 4);
+  h.sequence = 3;
+  h.pose_valid = true;
+  std::vector<std::int16_t> log_odds(20, 120);
+  std::vector<double> stamps(20, 0.7);
+  Bytes encoded(daemon::snapshotBytes(20));
+  daemon::encodeSnapshot(h, log_odds.data(), stamps.data(), 0.0, encoded.data());
+  const std::vector<Bytes> seeds = seedsOf("persistence_snapshot_fuzz", {encoded});
+  for (const Bytes& seed : seeds) {  // every seed is a valid snapshot
+    daemon::SnapshotHeader out;
+    EXPECT_TRUE(daemon::decodeSnapshotHeader(seed.data(), seed.size(), 1 << 16, &out).isOk());
+  }
+  EXPECT_GT(replay(seeds, 3000, 500, 600, false, 23, daemon::fuzzSnapshotDecode), 9000);
+}
+
+TEST(DaemonConfigFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
+  daemon::DaemonConfig config;
+  config.map_file = "map.yaml";
+  const std::vector<Bytes> seeds =
+      seedsOf("app_config_fuzz", {toBytes(daemon::printDaemonConfig(config))});
+  EXPECT_GT(replay(seeds, 300, 200, 200, true, 29, daemon::fuzzDaemonConfig), 1000);
 }
 
 TEST(LayoutFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {

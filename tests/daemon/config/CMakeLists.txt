@@ -1,2 +1,2 @@
-deltamap_test(daemon_config_test SOURCES config_test.cpp DEPS deltamap_daemon_config deltamap_daemon_hal_config
+deltamap_test(daemon_config_test SOURCES config_test.cpp DEPS deltamap_daemon_config deltamap_daemon_hal_config deltamap_daemon_daemon_config
   LABELS daemon)

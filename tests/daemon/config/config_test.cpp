@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "daemon/config/daemon_config.h"
 #include "daemon/config/delta_mapper_config.h"
 #include "daemon/config/hal_config.h"
 
@@ -93,6 +94,96 @@ TEST(HalConfigTest, RefusesBadBackendsAndRates) {
     const auto s = readHalConfig(YAML::Load(yaml), "r.yaml", &c);
     EXPECT_FALSE(s.isOk()) << yaml;
     EXPECT_NE(s.message().find("r.yaml"), std::string::npos) << s.message();
+  }
+}
+
+TEST(DaemonConfigTest, ReadsEverySectionResolvesPathsAndSharesTheRobotId) {
+  DaemonConfig c;
+  const YAML::Node n = YAML::Load(
+      "robot_id: 4\nmap_file: maps/site.yaml\ninitial_pose: [1, 2, 0.5]\n"
+      "hal: {laser: lcm, base: lcm}\n"
+      "mapping: {time_map: {forgetting_time_s: 120}}\n"
+      "motion: {enabled: false, scan_period_s: 0.02}\n"
+      "loop: {scan_wait_ms: 40, laser_fault_after_ms: 400}\n"
+      "exchange: {max_peers: 5}\n"
+      "persistence: {snapshot_dir: snaps, output_dir: /abs/out, keep_snapshots: 7}\n");
+  const core::Status s = readDaemonConfig(n, "r.yaml", "/etc/deltamapd", &c);
+  ASSERT_TRUE(s.isOk()) << s.toString();
+  EXPECT_EQ(c.robot_id, 4);
+  EXPECT_EQ(c.hal.lcm.robot_id, 4);  // the HAL serves this robot unless hal.robot_id says
+  EXPECT_EQ(c.exchange.robot_id, 4);
+  EXPECT_EQ(c.map_file, "/etc/deltamapd/maps/site.yaml");
+  EXPECT_EQ(c.persistence.snapshot_dir, "/etc/deltamapd/snaps");
+  EXPECT_EQ(c.persistence.output_dir, "/abs/out");
+  EXPECT_EQ(c.hal.laser, hal::BackendKind::kLcm);
+  EXPECT_DOUBLE_EQ(c.mapping.time_map.forgetting_time_s, 120.0);
+  EXPECT_FALSE(c.motion.enabled);
+  EXPECT_DOUBLE_EQ(c.motion.wander.scan_period_s, 0.02);
+  EXPECT_EQ(c.loop.scan_wait_ms, 40);
+  EXPECT_EQ(c.exchange.max_peers, 5);
+  EXPECT_EQ(c.persistence.keep_snapshots, 7);
+  DaemonConfig other;
+  ASSERT_TRUE(readDaemonConfig(YAML::Load("robot_id: 4\nmap_file: m.yaml\nhal: {robot_id: 9}\n"),
+                               "r.yaml", "", &other)
+                  .isOk());
+  EXPECT_EQ(other.hal.lcm.robot_id, 9);
+}
+
+TEST(DaemonConfigTest, OverridesApplyInOrderCreateSectionsAndRefuseNonsense) {
+  YAML::Node root = YAML::Load("robot_id: 1\nloop: {scan_wait_ms: 10}\n");
+  ASSERT_TRUE(applyOverride("loop.scan_wait_ms=20", &root).isOk());
+  ASSERT_TRUE(applyOverride("loop.scan_wait_ms=30", &root).isOk());
+  ASSERT_TRUE(applyOverride("mapping.tracker.T_robot_laser=[0.2, 0, 0]", &root).isOk());
+  ASSERT_TRUE(applyOverride("map_file=/m.yaml", &root).isOk());
+  DaemonConfig c;
+  ASSERT_TRUE(readDaemonConfig(root, "x", "", &c).isOk());
+  EXPECT_EQ(c.loop.scan_wait_ms, 30);
+  EXPECT_DOUBLE_EQ(c.mapping.tracker.T_robot_laser.x_m, 0.2);
+  for (const char* bad : {"noequals", "=3", "a..b=1", "robot_id.x=1", "loop=[1"}) {
+    YAML::Node r = YAML::Load("robot_id: 1\nloop: {scan_wait_ms: 10}\n");
+    EXPECT_FALSE(applyOverride(bad, &r).isOk()) << bad;
+  }
+}
+
+TEST(DaemonConfigTest, PrintedConfigReadsBackToTheSameText) {
+  DaemonConfig c;
+  c.map_file = "/m.yaml";
+  c.robot_id = 12;
+  c.exchange.robot_id = 12;
+  c.hal.lcm.robot_id = 12;
+  c.motion.wander.scan_period_s = 1.0 / 75.0;
+  c.loop.pose_period_s = 0.05;
+  c.persistence.snapshot_dir = "/var/snaps";
+  const std::string text = printDaemonConfig(c);
+  DaemonConfig back;
+  ASSERT_TRUE(readDaemonConfig(YAML::Load(text), "printed", "", &back).isOk()) << text;
+  EXPECT_EQ(printDaemonConfig(back), text);
+  EXPECT_NEAR(back.motion.wander.scan_period_s, 1.0 / 75.0, 1e-15);
+  EXPECT_EQ(back.persistence.snapshot_dir, "/var/snaps");
+}
+
+TEST(DaemonConfigTest, ErrorsNameTheFileAndTheKey) {
+  struct Case {
+    const char* yaml;
+    const char* expect;
+  } cases[] = {
+      {"motion: {speed: 1}", "motion.speed: unknown key"},
+      {"loop: {scan_wait_ms: 0}", "loop.scan_wait_ms: 0 is outside"},
+      {"loop: {scan_wait_ms: 200, laser_fault_after_ms: 100}", "laser_fault_after_ms"},
+      {"exchange: {max_peers: 0}", "exchange.max_peers: 0 is outside"},
+      {"exchange: {digest_min_interval_s: 5, digest_max_interval_s: 1}", "digest_min_interval_s"},
+      {"persistence: {keep_snapshots: 0}", "persistence.keep_snapshots: 0 is outside"},
+      {"hal: {base: can}", "hal.base: unknown backend"},
+      {"initial_pose: [1, 2]", "initial_pose: expected a pose"},
+      {"max_map_cells: -1", "max_map_cells: -1 is outside"},
+  };
+  for (const Case& k : cases) {
+    DaemonConfig c;
+    const std::string yaml = std::string("map_file: m.yaml\n") + k.yaml;
+    const core::Status s = readDaemonConfig(YAML::Load(yaml), "robot.yaml", "", &c);
+    ASSERT_FALSE(s.isOk()) << k.yaml;
+    EXPECT_EQ(s.message().rfind("robot.yaml: ", 0), 0u) << s.message();
+    EXPECT_NE(s.message().find(k.expect), std::string::npos) << s.message();
   }
 }
 
