@@ -17,6 +17,8 @@
 #include "hal/files/map_png.h"
 #include "hal/files/ros_map.h"
 #include "hal/interfaces/clock.h"
+#include "hal/lcm/tile_batch.h"
+#include "hal/lcm/tile_codec.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/dynamics/diff_drive.h"
 #include "simulator/sensors/encoder_model.h"
@@ -50,6 +52,9 @@ class RobotPeerLink final : public PeerLink {
   }
   int broadcast(const std::uint8_t* data, std::size_t size) override {
     return network_->broadcast(self_, data, size, *now_us_);
+  }
+  int publish(const char* channel, const std::uint8_t* data, std::size_t size) override {
+    return network_->broadcast(self_, channel, data, size, *now_us_);
   }
 
  private:
@@ -306,6 +311,79 @@ Status writeFile(const std::string& path, const std::string& text) {
   return Status::ok();
 }
 
+// Every tile of a map and time-map as the exchange would send them, packed into map_tiles_t
+// batches: the encoded bytes of sending the whole map once (the paper's dispatch).
+std::int64_t wholeMapWireBytes(const core::OccupancyGrid& map, const core::TimeMap& time_map) {
+  hal::TileCodec codec;
+  hal::TileBatchBuilder builder;
+  const deltamap::header_t header{};
+  const deltamap::map_geometry_t geometry = hal::toWireGeometry(map.geometry());
+  const int tiles_x = hal::tilesAlong(map.geometry().width());
+  const int tiles_y = hal::tilesAlong(map.geometry().height());
+  std::int64_t bytes = 0;
+  builder.reset(header, geometry);
+  for (int t = 0; t < tiles_x * tiles_y; ++t) {
+    hal::TileEntry entry;
+    codec.encodeTile(map, time_map, t % tiles_x, t / tiles_x, 1, &entry);
+    if (!builder.add(entry)) {
+      bytes += builder.encodedSize();
+      builder.reset(header, geometry);
+      builder.add(entry);
+    }
+  }
+  if (!builder.empty()) bytes += builder.encodedSize();
+  return bytes;
+}
+
+// The exchange's traffic of one robot: bytes and messages by channel, dispatches and their
+// size against sending the whole map + time-map, refusals by reason.
+void emitExchange(YAML::Emitter& y, const RobotRunResult& rr) {
+  const daemon::ExchangeCounters& c = rr.exchange;
+  y << YAML::Key << "exchange" << YAML::Value << YAML::BeginMap;
+  std::uint64_t tx_bytes = 0, tx_messages = 0, rx_bytes = 0;
+  for (int i = 0; i < daemon::kExchangeChannelCount; ++i) {
+    const auto ch = static_cast<daemon::ExchangeChannel>(i);
+    const daemon::ChannelCounters& cc = c.channel[static_cast<std::size_t>(i)];
+    y << YAML::Key << (std::string("tx_") + daemon::exchangeChannelShortName(ch)) << YAML::Value
+      << YAML::Flow << YAML::BeginMap << YAML::Key << "messages" << YAML::Value << cc.messages_sent
+      << YAML::Key << "bytes" << YAML::Value << cc.bytes_sent << YAML::EndMap;
+    tx_bytes += cc.bytes_sent;
+    tx_messages += cc.messages_sent;
+    rx_bytes += cc.bytes_received;
+  }
+  y << YAML::Key << "tx_messages" << YAML::Value << tx_messages;
+  y << YAML::Key << "tx_bytes" << YAML::Value << tx_bytes;
+  y << YAML::Key << "rx_bytes" << YAML::Value << rx_bytes;
+  y << YAML::Key << "dispatches" << YAML::Value << c.dispatches;
+  y << YAML::Key << "dispatch_bytes" << YAML::Value << c.dispatch_bytes;
+  y << YAML::Key << "tiles_dispatched" << YAML::Value << c.tiles_dispatched;
+  const double mean = c.dispatches > 0 ? double(c.dispatch_bytes) / double(c.dispatches) : 0.0;
+  y << YAML::Key << "mean_dispatch_bytes" << YAML::Value << mean;
+  y << YAML::Key << "whole_map_wire_bytes" << YAML::Value << rr.whole_map_wire_bytes;
+  y << YAML::Key << "whole_map_raw_bytes" << YAML::Value << rr.whole_map_raw_bytes;
+  y << YAML::Key << "mean_dispatch_vs_whole_map_wire" << YAML::Value
+    << (rr.whole_map_wire_bytes > 0 ? mean / double(rr.whole_map_wire_bytes) : 0.0);
+  y << YAML::Key << "mean_dispatch_vs_whole_map_raw" << YAML::Value
+    << (rr.whole_map_raw_bytes > 0 ? mean / double(rr.whole_map_raw_bytes) : 0.0);
+  y << YAML::Key << "dispatches_held" << YAML::Value << c.dispatches_held;
+  y << YAML::Key << "tiles_resent" << YAML::Value << c.tiles_resent;
+  y << YAML::Key << "digests_sent" << YAML::Value << c.digests_sent;
+  y << YAML::Key << "requests_sent" << YAML::Value << c.requests_sent;
+  y << YAML::Key << "requests_answered" << YAML::Value << c.requests_answered;
+  y << YAML::Key << "disagreement_replies" << YAML::Value << c.disagreement_replies;
+  y << YAML::Key << "tiles_received" << YAML::Value << c.tiles_received;
+  y << YAML::Key << "tiles_changed_map" << YAML::Value << c.tiles_changed_map;
+  y << YAML::Key << "cells_changed" << YAML::Value << c.cells_changed;
+  y << YAML::Key << "peer_restarts" << YAML::Value << c.peer_restarts;
+  y << YAML::Key << "outbox_full" << YAML::Value << c.outbox_full;
+  y << YAML::Key << "refused" << YAML::Value << YAML::BeginMap;
+  for (int i = 0; i < daemon::kRefuseReasonCount; ++i) {
+    y << YAML::Key << daemon::refuseReasonName(static_cast<daemon::RefuseReason>(i)) << YAML::Value
+      << c.refused[static_cast<std::size_t>(i)];
+  }
+  y << YAML::EndMap << YAML::EndMap;
+}
+
 void emitRunResult(YAML::Emitter& y, const RunResult& r) {
   y << YAML::BeginMap;
   y << YAML::Key << "seed" << YAML::Value << r.seed;
@@ -343,6 +421,7 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
                                : 0.0);
     y << YAML::Key << "stale_cells" << YAML::Value << rr.stale_cells;
     y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
+    if (rr.has_exchange) emitExchange(y, rr);
     y << YAML::EndMap;
   }
   y << YAML::EndSeq << YAML::EndMap;
@@ -552,7 +631,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       while (r.laser_device.next(&scan, 0).isOk()) r.brain->onScan(scan, r.last_odometry);
       network.receive(i, now_us, &inbox);
       for (const NetworkMessage& m : inbox) {
-        r.brain->onPeerMessage(m.from, m.bytes.data(), m.bytes.size());
+        r.brain->onTeamMessage(m.from, m.channel.c_str(), m.bytes.data(), m.bytes.size());
       }
       double v = 0.0, w = 0.0;
       r.brain->velocityCommand(&v, &w);
@@ -690,6 +769,15 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       x.false_changes_tolerant = f.false_changes_tolerant;
     }
     x.final_acceptance = r->last_acceptance;
+    if (const daemon::ExchangeCounters* c = r->brain->exchangeCounters(); c != nullptr) {
+      x.has_exchange = true;
+      x.exchange = *c;
+      if (const core::OccupancyGrid* map = r->brain->map(); map != nullptr) {
+        x.whole_map_wire_bytes = wholeMapWireBytes(*map, *r->brain->timeMap());
+        const std::int64_t cells = map->geometry().cellCount();
+        x.whole_map_raw_bytes = (cells + 3) / 4 + cells;
+      }
+    }
     rr.robots.push_back(x);
   }
   YAML::Emitter y;

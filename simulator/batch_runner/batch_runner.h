@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/types/status.h"
+#include "daemon/exchange/exchange_types.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/metrics/metrics.h"
 
@@ -33,6 +34,13 @@ struct RobotRunResult {
   std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end
   std::int64_t false_changes_tolerant = 0;  // false changes but surfaces one cell off
   double final_acceptance = -1.0;           // -1: the brain keeps no map
+  // Map exchange (daemon::MapExchange counters), when the brain runs one.
+  bool has_exchange = false;
+  daemon::ExchangeCounters exchange;
+  // The robot's final map + time-map sent whole on the same wire (every tile, compressed, in
+  // map_tiles_t batches: encoded bytes), and as the raw layout (cells / 4 + cells bytes).
+  std::int64_t whole_map_wire_bytes = 0;
+  std::int64_t whole_map_raw_bytes = 0;
 };
 
 // Figures of one run (one seed).

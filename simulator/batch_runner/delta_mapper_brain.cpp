@@ -5,89 +5,18 @@
 #include <cstdio>
 #include <cstring>
 
+#include "daemon/exchange/exchange_config.h"
+
 namespace deltamap::sim {
-namespace {
-
-constexpr std::size_t kTileHeaderBytes = 20;
-
-void putI32(std::uint8_t* p, std::int32_t v) {
-  const auto u = static_cast<std::uint32_t>(v);
-  p[0] = static_cast<std::uint8_t>(u);
-  p[1] = static_cast<std::uint8_t>(u >> 8);
-  p[2] = static_cast<std::uint8_t>(u >> 16);
-  p[3] = static_cast<std::uint8_t>(u >> 24);
-}
-
-std::int32_t getI32(const std::uint8_t* p) {
-  return static_cast<std::int32_t>(
-      static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
-      (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24));
-}
-
-}  // namespace
-
-void encodeMapTile(const core::CellWindow& w, const core::OccupancyGrid& map,
-                   const core::TimeMap& time_map, std::vector<std::uint8_t>* out) {
-  const std::size_t n = static_cast<std::size_t>(w.width()) * static_cast<std::size_t>(w.height());
-  out->resize(kTileHeaderBytes + 3 * n);
-  std::uint8_t* p = out->data();
-  p[0] = 'D';
-  p[1] = 'T';
-  p[2] = 1;
-  p[3] = 0;
-  putI32(p + 4, w.x0);
-  putI32(p + 8, w.y0);
-  putI32(p + 12, w.x1);
-  putI32(p + 16, w.y1);
-  std::uint8_t* cells = p + kTileHeaderBytes;
-  const core::GridGeometry& g = map.geometry();
-  std::size_t k = 0;
-  for (int y = w.y0; y < w.y1; ++y) {
-    for (int x = w.x0; x < w.x1; ++x, ++k) {
-      const auto v = static_cast<std::uint16_t>(map.logOdds(g.linear({x, y})));
-      cells[2 * k] = static_cast<std::uint8_t>(v);
-      cells[2 * k + 1] = static_cast<std::uint8_t>(v >> 8);
-    }
-  }
-  time_map.exportQuantized(w, cells + 2 * n);
-}
-
-core::Status decodeMapTile(const std::uint8_t* data, std::size_t size,
-                           const core::GridGeometry& geometry, int max_cells,
-                           core::CellWindow* window, std::int16_t* log_odds, std::uint8_t* times) {
-  if (data == nullptr || size < kTileHeaderBytes) return core::dataLoss("tile: truncated header");
-  if (data[0] != 'D' || data[1] != 'T' || data[2] != 1) {
-    return core::invalidArgument("tile: bad magic or version");
-  }
-  core::CellWindow w{getI32(data + 4), getI32(data + 8), getI32(data + 12), getI32(data + 16)};
-  if (w.empty() || w.x0 < 0 || w.y0 < 0 || w.x1 > geometry.width() || w.y1 > geometry.height()) {
-    return core::invalidArgument("tile: window outside the map");
-  }
-  const std::int64_t n = static_cast<std::int64_t>(w.width()) * w.height();
-  if (n > max_cells) return core::outOfRange("tile: more cells than a tile holds");
-  if (size != kTileHeaderBytes + 3 * static_cast<std::size_t>(n)) {
-    return core::dataLoss("tile: length does not match its window");
-  }
-  const std::uint8_t* cells = data + kTileHeaderBytes;
-  for (std::int64_t k = 0; k < n; ++k) {
-    log_odds[k] = static_cast<std::int16_t>(static_cast<std::uint16_t>(cells[2 * k]) |
-                                            (static_cast<std::uint16_t>(cells[2 * k + 1]) << 8));
-  }
-  std::memcpy(times, cells + 2 * n, static_cast<std::size_t>(n));
-  *window = w;
-  return core::Status::ok();
-}
 
 DeltaMapperBrain::DeltaMapperBrain(const BrainContext& context, const WanderOptions& wander,
-                                   std::unique_ptr<core::DeltaMapper> mapper)
-    : context_(context), policy_(wander, context.seed), mapper_(std::move(mapper)) {
+                                   std::unique_ptr<core::DeltaMapper> mapper,
+                                   std::unique_ptr<daemon::MapExchange> exchange)
+    : context_(context),
+      policy_(wander, context.seed),
+      mapper_(std::move(mapper)),
+      exchange_(std::move(exchange)) {
   job_ = mapper_->createJob();
-  const int tiles = mapper_->dirtyTiles().tileCount();
-  dirty_.resize(static_cast<std::size_t>(tiles));
-  const int ts = mapper_->dirtyTiles().tileSize();
-  message_.reserve(kTileHeaderBytes + 3 * static_cast<std::size_t>(ts * ts));
-  rx_log_odds_.resize(static_cast<std::size_t>(ts * ts));
-  rx_times_.resize(static_cast<std::size_t>(ts * ts));
 }
 
 core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainContext& context) {
@@ -95,7 +24,7 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
     return core::invalidArgument("delta_mapper brain needs the initial map");
   }
   YAML::Node extra;
-  auto wander = parseWanderOptions(context.options, {"forgetting_time_s"}, &extra);
+  auto wander = parseWanderOptions(context.options, {"forgetting_time_s", "exchange"}, &extra);
   if (!wander) return core::invalidArgument("delta_mapper " + wander.status().message());
   core::DeltaMapperOptions o;
   o.time_map = context.time_map;
@@ -116,7 +45,17 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
   if (!s) return s;
   auto mapper = core::DeltaMapper::create(o, initial);
   if (!mapper) return mapper.status();
-  return std::unique_ptr<RobotBrain>(new DeltaMapperBrain(context, *wander, std::move(*mapper)));
+  daemon::MapExchangeOptions xo;
+  xo.robot_id = context.robot_index;
+  if (extra["exchange"]) {
+    core::Status xs = daemon::readMapExchangeOptions(extra["exchange"], "brain_options", &xo);
+    if (!xs) return xs;
+  }
+  auto exchange = daemon::MapExchange::create(xo, **mapper);
+  if (!exchange)
+    return core::invalidArgument("delta_mapper exchange: " + exchange.status().message());
+  return std::unique_ptr<RobotBrain>(
+      new DeltaMapperBrain(context, *wander, std::move(*mapper), std::move(*exchange)));
 }
 
 void DeltaMapperBrain::onOdometry(const core::Odometry& odometry) {
@@ -138,9 +77,32 @@ void DeltaMapperBrain::onScan(const core::Scan& scan, const core::Odometry& odom
     truth_next_ = (truth_next_ + 1) % truth_ring_.size();
   }
   mapper_->onScan(scan);
+  last_scan_us_ = scan.stamp_us;
   policy_.onScan(scan);
+  const std::uint64_t merged_before = mapper_->counters().merges_accepted;
   if (mapper_->phase() == core::DeltaMapperPhase::kJobReady) runJobAndAudit(scan);
-  dispatchDirtyTiles();
+  // The loop's exchange duties (Algorithm 1, line 14: dispatch after an accepted Δ-map).
+  if (mapper_->counters().merges_accepted > merged_before) {
+    exchange_->afterMapChange(mapper_.get(), now());
+  }
+  exchange_->poll(mapper_.get(), now());
+  publishOutbox();
+}
+
+core::TimestampUs DeltaMapperBrain::now() const {
+  return context_.clock != nullptr ? context_.clock->now() : last_scan_us_;
+}
+
+void DeltaMapperBrain::publishOutbox() {
+  exchange_->drain([&](const daemon::OutgoingMessage& m) {
+    const bool map_message = m.channel != daemon::ExchangeChannel::kTileRequest;
+    if ((map_message && !context_.role.send_maps) || context_.peers == nullptr) {
+      ++stats_.messages_withheld;
+      return;
+    }
+    context_.peers->publish(m.channel_name, m.data, m.size);
+    ++stats_.messages_published;
+  });
 }
 
 bool DeltaMapperBrain::truthAt(core::TimestampUs stamp_us, core::Pose2* pose) const {
@@ -237,32 +199,9 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
   audit_ += '\n';
 }
 
-void DeltaMapperBrain::dispatchDirtyTiles() {
-  core::DirtyTiles& tiles = mapper_->mutableDirtyTiles();
-  if (tiles.dirtyCount() == 0) return;
-  if (context_.role.send_maps && context_.peers != nullptr) {
-    const int n = tiles.collectDirty(dirty_.data(), static_cast<int>(dirty_.size()));
-    for (int i = 0; i < n; ++i) {
-      encodeMapTile(tiles.tileWindow(dirty_[i]), mapper_->map(), mapper_->timeMap(), &message_);
-      context_.peers->broadcast(message_.data(), message_.size());
-      ++stats_.tiles_sent;
-    }
-  }
-  tiles.clearDirty();
-}
-
-void DeltaMapperBrain::onPeerMessage(int /*from*/, const std::uint8_t* data, std::size_t size) {
-  core::PeerTile tile;
-  const core::Status s =
-      decodeMapTile(data, size, mapper_->map().geometry(), static_cast<int>(rx_times_.size()),
-                    &tile.window, rx_log_odds_.data(), rx_times_.data());
-  if (!s) {
-    ++stats_.tiles_malformed;
-    return;
-  }
-  tile.log_odds = rx_log_odds_.data();
-  tile.time_quantized = rx_times_.data();
-  if (mapper_->onPeerTile(tile).isOk()) ++stats_.tiles_received;
+void DeltaMapperBrain::onTeamMessage(int /*from*/, const char* channel, const std::uint8_t* data,
+                                     std::size_t size) {
+  exchange_->onMessage(channel, data, size, now(), mapper_.get());
 }
 
 core::Pose2 DeltaMapperBrain::estimatedPose() const {

@@ -6,42 +6,37 @@
 #include <vector>
 
 #include "core/delta_mapper/delta_mapper.h"
+#include "daemon/exchange/map_exchange.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/batch_runner/wander_brain.h"
 
 namespace deltamap::sim {
 
-// Counters of the Δ-mapping brain (beyond DeltaMapper's own).
+// Counters of the Δ-mapping brain (beyond DeltaMapper's and the exchange's own).
 struct DeltaMapperBrainStats {
   std::uint64_t jobs_run = 0;
-  std::uint64_t tiles_sent = 0;
-  std::uint64_t tiles_received = 0;
-  std::uint64_t tiles_malformed = 0;
+  std::uint64_t messages_published = 0;  // exchange messages handed to the network
+  std::uint64_t messages_withheld = 0;   // tiles / digests not sent: the role sends no maps
 };
-
-// Encodes one map tile (window, log-odds, quantized time-map) as an opaque message for the
-// simulated network: "DT", version 1, pad, int32 x0 y0 x1 y1, int16 log-odds, uint8 times
-// (little-endian). out is resized to fit (capacity reserved by the caller).
-void encodeMapTile(const core::CellWindow& window, const core::OccupancyGrid& map,
-                   const core::TimeMap& time_map, std::vector<std::uint8_t>* out);
-
-// Decodes a tile message, checking every length and the window against the geometry before
-// touching memory. log_odds / times must hold max_cells entries.
-core::Status decodeMapTile(const std::uint8_t* data, std::size_t size,
-                           const core::GridGeometry& geometry, int max_cells,
-                           core::CellWindow* window, std::int16_t* log_odds, std::uint8_t* times);
 
 // The paper's pipeline as a brain: core::DeltaMapper (pose tracking, time-map, Δ-awareness,
 // local Δ-mapping run inline when a job is ready, team merge of received tiles), the wander
-// policy for motion (coverage lands later), map tiles sent after each accepted Δ-map when the
-// role says so. Roles (paper test 3) map onto delta_mapping_enabled / accept_peer_maps.
+// policy for motion (coverage lands later), and the robots' own map exchange
+// (daemon::MapExchange: the same engine and the same LCM messages as deltamapd, over the
+// simulated network). Roles (paper test 3): delta_mapping -> delta_mapping_enabled,
+// receive_maps -> accept_peer_maps, send_maps false -> no tiles or digests leave the robot.
+// brain_options may hold an "exchange:" section (daemon/exchange/exchange_config.h).
 class DeltaMapperBrain final : public RobotBrain {
  public:
   static core::Result<std::unique_ptr<RobotBrain>> create(const BrainContext& context);
 
   void onScan(const core::Scan& scan, const core::Odometry& odometry) override;
   void onOdometry(const core::Odometry& odometry) override;
-  void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override;
+  void onTeamMessage(int from, const char* channel, const std::uint8_t* data,
+                     std::size_t size) override;
+  const daemon::ExchangeCounters* exchangeCounters() const override {
+    return &exchange_->counters();
+  }
   core::Pose2 estimatedPose() const override;
   void velocityCommand(double* v_mps, double* w_radps) override { policy_.command(v_mps, w_radps); }
   const core::OccupancyGrid* map() const override { return &mapper_->map(); }
@@ -54,20 +49,21 @@ class DeltaMapperBrain final : public RobotBrain {
 
  private:
   DeltaMapperBrain(const BrainContext& context, const WanderOptions& wander,
-                   std::unique_ptr<core::DeltaMapper> mapper);
-  void dispatchDirtyTiles();
+                   std::unique_ptr<core::DeltaMapper> mapper,
+                   std::unique_ptr<daemon::MapExchange> exchange);
+  // Moves the exchange's outbox onto the network (withholding maps when the role sends none).
+  void publishOutbox();
+  core::TimestampUs now() const;
   void runJobAndAudit(const core::Scan& scan);
 
   BrainContext context_;
   WanderPolicy policy_;
   std::unique_ptr<core::DeltaMapper> mapper_;
   std::unique_ptr<core::LocalDeltaMappingJob> job_;
+  std::unique_ptr<daemon::MapExchange> exchange_;
   bool initialized_ = false;
   core::Odometry last_odometry_;
-  std::vector<int> dirty_;
-  std::vector<std::uint8_t> message_;
-  std::vector<std::int16_t> rx_log_odds_;
-  std::vector<std::uint8_t> rx_times_;
+  core::TimestampUs last_scan_us_ = 0;
   DeltaMapperBrainStats stats_;
   std::string audit_;
   core::TriStateGrid before_;  // the map before a merge (audit only)

@@ -15,19 +15,26 @@
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
+#include "daemon/exchange/exchange_types.h"
 #include "hal/interfaces/clock.h"
 #include "simulator/batch_runner/scenario.h"
 
 namespace deltamap::sim {
 
-// How a brain sends opaque messages to its team mates (the simulated network underneath).
+// How a brain sends messages to its team mates (the simulated network underneath).
 class PeerLink {
  public:
   virtual ~PeerLink() = default;
-  // Sends to one robot (by index); false when lost or refused.
+  // Sends opaque bytes to one robot (by index); false when lost or refused.
   virtual bool send(int to, const std::uint8_t* data, std::size_t size) = 0;
-  // Sends to every other robot; returns how many copies were queued.
+  // Sends opaque bytes to every other robot; returns how many copies were queued.
   virtual int broadcast(const std::uint8_t* data, std::size_t size) = 0;
+  // Publishes an encoded LCM message on a channel (e.g. "DELTAMAP_TILES") to every other
+  // robot, as UDP multicast would; returns how many copies were queued. Receivers get it
+  // through RobotBrain::onTeamMessage with the channel.
+  virtual int publish(const char* /*channel*/, const std::uint8_t* data, std::size_t size) {
+    return broadcast(data, size);
+  }
 };
 
 // Everything a brain is given when it is created.
@@ -66,6 +73,15 @@ class RobotBrain {
   virtual void onOdometry(const core::Odometry& /*odometry*/) {}
   // A message from a team mate (robot index `from`).
   virtual void onPeerMessage(int /*from*/, const std::uint8_t* /*data*/, std::size_t /*size*/) {}
+  // A message from a team mate with the channel it was published on (empty for opaque
+  // bytes); by default handed to onPeerMessage.
+  virtual void onTeamMessage(int from, const char* /*channel*/, const std::uint8_t* data,
+                             std::size_t size) {
+    onPeerMessage(from, data, size);
+  }
+  // The map exchange's counters when the brain runs one (bytes per channel, dispatches...),
+  // for the run's summary; null otherwise.
+  virtual const daemon::ExchangeCounters* exchangeCounters() const { return nullptr; }
   // Current estimate of T_world_robot.
   virtual core::Pose2 estimatedPose() const = 0;
   // The velocity the robot wants now.

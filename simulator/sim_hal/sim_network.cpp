@@ -1,5 +1,6 @@
 #include "simulator/sim_hal/sim_network.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/common/check.h"
@@ -26,7 +27,11 @@ core::Status SimNetworkOptions::validate() const {
 }
 
 SimNetwork::SimNetwork(const SimNetworkOptions& options, int robot_count, std::uint64_t seed)
-    : options_(options), random_(seed ^ 0x4e7u), queues_(robot_count) {
+    : options_(options),
+      random_(seed ^ 0x4e7u),
+      queues_(robot_count),
+      last_deliver_us_(
+          static_cast<std::size_t>(robot_count) * static_cast<std::size_t>(robot_count), 0) {
   DELTAMAP_CHECK(options.validate().isOk());
   DELTAMAP_CHECK(robot_count >= 0);
 }
@@ -40,6 +45,11 @@ const LinkOptions& SimNetwork::link(int from, int to) const {
 
 bool SimNetwork::send(int from, int to, const std::uint8_t* data, std::size_t size,
                       core::TimestampUs now_us) {
+  return send(from, to, "", data, size, now_us);
+}
+
+bool SimNetwork::send(int from, int to, const char* channel, const std::uint8_t* data,
+                      std::size_t size, core::TimestampUs now_us) {
   if (to < 0 || to >= robotCount() || from < 0 || from >= robotCount()) {
     ++stats_.overflowed;
     return false;
@@ -58,9 +68,12 @@ bool SimNetwork::send(int from, int to, const std::uint8_t* data, std::size_t si
     return false;
   }
   NetworkMessage m;
-  m.deliver_us = now_us + core::secondsToUs(l.latency_s + l.jitter_s * u_jitter);
+  core::TimestampUs& last = last_deliver_us_[static_cast<std::size_t>(from * robotCount() + to)];
+  m.deliver_us = std::max(last, now_us + core::secondsToUs(l.latency_s + l.jitter_s * u_jitter));
+  last = m.deliver_us;
   m.from = from;
   m.to = to;
+  m.channel = channel != nullptr ? channel : "";
   m.bytes.assign(data, data + size);
   const core::TimestampUs key_time = m.deliver_us;
   queues_[to].emplace(std::make_pair(key_time, sequence_++), std::move(m));
@@ -69,9 +82,14 @@ bool SimNetwork::send(int from, int to, const std::uint8_t* data, std::size_t si
 
 int SimNetwork::broadcast(int from, const std::uint8_t* data, std::size_t size,
                           core::TimestampUs now_us) {
+  return broadcast(from, "", data, size, now_us);
+}
+
+int SimNetwork::broadcast(int from, const char* channel, const std::uint8_t* data, std::size_t size,
+                          core::TimestampUs now_us) {
   int queued = 0;
   for (int to = 0; to < robotCount(); ++to) {
-    if (to != from && send(from, to, data, size, now_us)) ++queued;
+    if (to != from && send(from, to, channel, data, size, now_us)) ++queued;
   }
   return queued;
 }

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -27,11 +28,13 @@ struct SimNetworkOptions {
   core::Status validate() const;
 };
 
-// A message as delivered to its receiver.
+// A message as delivered to its receiver, with the channel it was published on (LCM channel
+// names such as "DELTAMAP_TILES"; empty for opaque point-to-point bytes).
 struct NetworkMessage {
   core::TimestampUs deliver_us = 0;
   int from = -1;
   int to = -1;
+  std::string channel;
   std::vector<std::uint8_t> bytes;
 };
 
@@ -43,9 +46,12 @@ struct NetworkStats {
   std::uint64_t overflowed = 0;  // receiver queue full or message too large
 };
 
-// In-process simulated network: opaque byte messages between robot ids with per-link latency,
-// jitter and loss drawn from a seed. Delivery order is by (delivery time, send order), so runs
-// are deterministic.
+// In-process simulated network: byte messages (with their channel) between robot ids with
+// per-link latency, jitter and loss drawn from a seed. broadcast() has multicast semantics: one
+// copy per other robot, each subject to its link's loss and delay (as UDP multicast on one
+// segment: a copy lost on one link may reach another). A link never reorders (jitter delays a
+// message, but never past one sent later on the same link); delivery order is by (delivery
+// time, send order), so runs are deterministic.
 class SimNetwork {
  public:
   SimNetwork(const SimNetworkOptions& options, int robot_count, std::uint64_t seed);
@@ -54,8 +60,12 @@ class SimNetwork {
   void setLink(int from, int to, const LinkOptions& link);
   // Sends to one robot; returns false when the message was lost or refused.
   bool send(int from, int to, const std::uint8_t* data, std::size_t size, core::TimestampUs now_us);
+  bool send(int from, int to, const char* channel, const std::uint8_t* data, std::size_t size,
+            core::TimestampUs now_us);
   // Sends to every other robot; returns how many copies were queued.
   int broadcast(int from, const std::uint8_t* data, std::size_t size, core::TimestampUs now_us);
+  int broadcast(int from, const char* channel, const std::uint8_t* data, std::size_t size,
+                core::TimestampUs now_us);
   // Moves every message for `to` due at or before now_us into *out (cleared first), in order.
   void receive(int to, core::TimestampUs now_us, std::vector<NetworkMessage>* out);
   std::size_t pending(int to) const { return queues_[to].size(); }
@@ -69,6 +79,7 @@ class SimNetwork {
   SimRandom random_;
   std::map<std::pair<int, int>, LinkOptions> links_;
   std::vector<std::map<std::pair<core::TimestampUs, std::uint64_t>, NetworkMessage>> queues_;
+  std::vector<core::TimestampUs> last_deliver_us_;  // per directed link (from * n + to)
   std::uint64_t sequence_ = 0;
   NetworkStats stats_;
 };

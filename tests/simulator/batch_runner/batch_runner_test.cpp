@@ -233,40 +233,47 @@ TEST(WanderPolicyTest, AvoidsObstaclesAndEscapesStallsTheRightWay) {
   EXPECT_LT(v, 0.0);
 }
 
-TEST(MapTileCodecTest, RoundTripAndMalformedMessages) {
-  const core::GridGeometry g = *core::GridGeometry::create({}, 0.05, 100, 80);
-  core::OccupancyGrid map(g, core::OccupancyGridOptions{});
-  core::TimeMap tm(g, core::TimeMapOptions{});
-  for (std::int64_t i = 0; i < g.cellCount(); ++i)
-    map.setLogOdds(i, static_cast<std::int16_t>((i * 37) % 900 - 450));
-  tm.step(100.0);
-  tm.touch(g.linear({40, 21}));
-  const core::CellWindow w{32, 16, 64, 48};
-  std::vector<std::uint8_t> msg;
-  encodeMapTile(w, map, tm, &msg);
-  ASSERT_EQ(msg.size(), 20u + 3u * 32u * 32u);
-  std::vector<std::int16_t> lo(1024);
-  std::vector<std::uint8_t> times(1024);
-  core::CellWindow out;
-  ASSERT_TRUE(decodeMapTile(msg.data(), msg.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  EXPECT_EQ(out.x0, 32);
-  EXPECT_EQ(out.y1, 48);
-  EXPECT_EQ(lo[5 * 32 + 8], map.logOdds(g.linear({40, 21})));
-  EXPECT_EQ(times[5 * 32 + 8], 255);
-  EXPECT_LT(times[0], 255);
-  // Truncated, wrong magic, window outside the map, oversize, length mismatch.
-  EXPECT_FALSE(decodeMapTile(msg.data(), 10, g, 1024, &out, lo.data(), times.data()).isOk());
-  std::vector<std::uint8_t> bad = msg;
-  bad[0] = 'X';
-  EXPECT_FALSE(
-      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  bad = msg;
-  bad[12] = 200;  // x1 = 200 > width
-  EXPECT_FALSE(
-      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  EXPECT_FALSE(decodeMapTile(msg.data(), msg.size(), g, 512, &out, lo.data(), times.data()).isOk());
-  EXPECT_FALSE(
-      decodeMapTile(msg.data(), msg.size() - 1, g, 1024, &out, lo.data(), times.data()).isOk());
+// Δ-mapping robots run the daemon's map exchange (daemon::MapExchange) over the simulated
+// network: the same LCM messages on their channels, counted in the run's summary.
+TEST(BatchRunnerTest, DeltaMapperTeamRunsTheMapExchangeOverTheSimulatedNetwork) {
+  Scenario sc = shortScenario();
+  sc.duration_s = 60.0;
+  sc.forklift.start_s = 1.0;
+  sc.forklift.period_s = 1.0;
+  sc.robots.resize(2);
+  for (auto& r : sc.robots) r.brain = "delta_mapper";
+  sc.network.default_link.loss_probability = 0.3;
+  RunnerOptions opt;
+  opt.progress = false;
+  opt.write_maps = false;
+  const std::string out = outDir("exchange");
+  RunResult rr;
+  ASSERT_TRUE(runOnce(sc, 12, out, opt, &rr, nullptr).isOk());
+  ASSERT_EQ(rr.robots.size(), 2u);
+  std::uint64_t dispatches = 0, received = 0;
+  for (const RobotRunResult& r : rr.robots) {
+    ASSERT_TRUE(r.has_exchange) << r.name;
+    const daemon::ExchangeCounters& c = r.exchange;
+    // Digests go out from the start (the robots track), so each robot hears the other.
+    EXPECT_GT(c.digests_sent, 0u) << r.name;
+    EXPECT_GT(c.digests_accepted, 0u) << r.name;
+    EXPECT_GT(c.channel[static_cast<std::size_t>(daemon::ExchangeChannel::kDigest)].bytes_sent, 0u);
+    // Nothing the team sent was refused (the simulated network does not loop messages back).
+    for (std::uint64_t n : c.refused) EXPECT_EQ(n, 0u) << r.name;
+    EXPECT_GT(r.whole_map_wire_bytes, 0);
+    EXPECT_GT(r.whole_map_raw_bytes, r.whole_map_wire_bytes);
+    dispatches += c.dispatches;
+    received += c.tiles_received;
+  }
+  std::printf("exchange run: %llu dispatches, %llu tiles received\n",
+              static_cast<unsigned long long>(dispatches),
+              static_cast<unsigned long long>(received));
+  if (dispatches > 0) {
+    EXPECT_GT(received, 0u);
+  }
+  const std::string summary = readAll(out + "/summary.yaml");
+  EXPECT_NE(summary.find("mean_dispatch_vs_whole_map_wire"), std::string::npos);
+  EXPECT_NE(summary.find("tx_tiles"), std::string::npos);
 }
 
 // A test brain: drives straight, counts what it gets and talks to its team mates.
@@ -351,8 +358,9 @@ class AuditedDeltaMapperBrain final : public RobotBrain {
     inner_->onScan(scan, odometry);
   }
   void onOdometry(const core::Odometry& odometry) override { inner_->onOdometry(odometry); }
-  void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override {
-    inner_->onPeerMessage(from, data, size);
+  void onTeamMessage(int from, const char* channel, const std::uint8_t* data,
+                     std::size_t size) override {
+    inner_->onTeamMessage(from, channel, data, size);
   }
   core::Pose2 estimatedPose() const override { return inner_->estimatedPose(); }
   void velocityCommand(double* v, double* w) override { inner_->velocityCommand(v, w); }

@@ -95,6 +95,53 @@ TEST(SimNetworkTest, DeliversAfterLatencyInSendOrder) {
   EXPECT_FALSE(net.send(0, 7, b, 1, 0));  // unknown robot
 }
 
+// Multicast with channels: every other robot gets a copy with the channel it was published
+// on; each copy meets its own link's loss; a link never reorders, even with jitter.
+TEST(SimNetworkTest, CarriesChannelsAndNeverReordersALink) {
+  SimNetworkOptions o;
+  o.default_link.latency_s = 0.005;
+  o.default_link.jitter_s = 0.004;
+  SimNetwork net(o, 3, 2);
+  for (int i = 0; i < 200; ++i) {
+    const std::uint8_t seq[] = {static_cast<std::uint8_t>(i)};
+    EXPECT_EQ(net.broadcast(1, i % 2 == 0 ? "DELTAMAP_TILES" : "DELTAMAP_DIGEST", seq, 1, 1000), 2);
+  }
+  for (int to : {0, 2}) {
+    std::vector<NetworkMessage> got;
+    net.receive(to, 1000000, &got);
+    ASSERT_EQ(got.size(), 200u);
+    for (int i = 0; i < 200; ++i) {
+      EXPECT_EQ(got[static_cast<std::size_t>(i)].bytes[0], i);  // send order
+      EXPECT_EQ(got[static_cast<std::size_t>(i)].channel,
+                i % 2 == 0 ? "DELTAMAP_TILES" : "DELTAMAP_DIGEST");
+      EXPECT_EQ(got[static_cast<std::size_t>(i)].from, 1);
+    }
+  }
+  const std::uint8_t x[] = {0};
+  ASSERT_TRUE(net.send(0, 1, x, 1, 2000000));
+  std::vector<NetworkMessage> got;
+  net.receive(1, 3000000, &got);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].channel, "");  // opaque bytes
+  // Half the copies lost on every link: about half arrive at each robot, not the same ones.
+  LinkOptions lossy = o.default_link;
+  lossy.loss_probability = 0.5;
+  SimNetwork half(o, 3, 3);
+  half.setLink(0, 1, lossy);
+  half.setLink(0, 2, lossy);
+  for (int i = 0; i < 400; ++i) {
+    const std::uint8_t seq[] = {static_cast<std::uint8_t>(i % 256)};
+    half.broadcast(0, "DELTAMAP_TILES", seq, 1, i);
+  }
+  std::vector<NetworkMessage> at1, at2;
+  half.receive(1, 10000000, &at1);
+  half.receive(2, 10000000, &at2);
+  EXPECT_GT(at1.size(), 150u);
+  EXPECT_LT(at1.size(), 250u);
+  EXPECT_GT(at2.size(), 150u);
+  EXPECT_LT(at2.size(), 250u);
+}
+
 TEST(SimNetworkTest, LossIsSeededAndPerLink) {
   SimNetworkOptions o;
   o.default_link.loss_probability = 0.3;
