@@ -83,6 +83,7 @@ struct Peer {
   core::TimestampUs next_request_to_us = kNever;    // when we may ask it again
   int missing = 0;                                  // tiles with advertised > merged
   int request_cursor = 0;                           // where the next request scan starts
+  int unanswered = 0;                               // requests since its last batch
   std::vector<std::int32_t> advertised;             // its version of each tile, from its digests
   std::vector<std::int32_t> merged;                 // newest version of each of its tiles we merged
   std::vector<std::int32_t> replied;        // its version we last answered a disagreement for
@@ -101,6 +102,7 @@ struct Peer {
     next_request_to_us = kNever;
     missing = 0;
     request_cursor = 0;
+    unanswered = 0;
     std::fill(advertised.begin(), advertised.end(), 0);
     std::fill(merged.begin(), merged.end(), 0);
     std::fill(replied.begin(), replied.end(), -1);
@@ -159,7 +161,8 @@ class MapExchange::Impl {
   }
 
   void afterMapChange(core::DeltaMapper* mapper, core::TimestampUs now_us) {
-    restartDigestInterval(now_us);
+    // If we are not tracking well the tiles stay dirty; the interval restarts when they go.
+    dirty_from_own_change_ = true;
     dispatchDirty(mapper, now_us);
   }
 
@@ -317,6 +320,7 @@ class MapExchange::Impl {
       ++index;
       mergeTile(tile, raw, peer, mapper);
     });
+    peer->unanswered = 0;  // it answers (or dispatches): ask at the normal pace again
     ++counters_.batches_accepted;
   }
 
@@ -421,7 +425,10 @@ class MapExchange::Impl {
         const int n = dirty.collectDirty(dirty_list_.data(), static_cast<int>(dirty_list_.size()));
         for (int i = 0; i < n; ++i) dispatch_.add(dirty_list_[static_cast<std::size_t>(i)]);
         dirty.clearDirty();
-        restartDigestInterval(now_us);
+        // Only our own Δ-maps (afterMapChange) restart the digest interval: a forward of a
+        // peer's change repeats what the peer's own digests already advertise.
+        if (dirty_from_own_change_) restartDigestInterval(now_us);
+        dirty_from_own_change_ = false;
       }
     }
     if (!tracking || dispatch_.empty()) return;
@@ -543,7 +550,13 @@ class MapExchange::Impl {
       }
       peer.request_cursor =
           (tx_request_.tile_index[static_cast<std::size_t>(n - 1)] + 1) % tile_count_;
-      peer.next_request_to_us = now_us + core::secondsToUs(options_.request_interval_s);
+      // A peer that does not answer four requests in a row (it lost tracking, or it left) is
+      // asked less and less often, down to once per 32 intervals; any batch from it restores
+      // the pace. (Under 50 % loss a request and its answer both arrive 1 time in 4, so four in a
+      // row fail 1 time in 3: the back-off costs little there.)
+      ++peer.unanswered;
+      const int backoff = peer.unanswered <= 4 ? 1 : 1 << std::min(5, peer.unanswered - 4);
+      peer.next_request_to_us = now_us + core::secondsToUs(options_.request_interval_s * backoff);
     }
   }
 
@@ -566,6 +579,7 @@ class MapExchange::Impl {
   core::TimestampUs operator_last_request_us_ = kNever;
   std::array<std::int64_t, kExchangeChannelCount> seq_{};
   double digest_interval_s_ = 1.0;
+  bool dirty_from_own_change_ = false;  // afterMapChange() marked tiles not dispatched yet
   core::TimestampUs next_digest_us_ = kNever;
   std::vector<int> dirty_list_;
   std::array<int, TilesMsg::MAX_TILES> batch_tiles_{};

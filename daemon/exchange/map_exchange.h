@@ -26,16 +26,18 @@ struct MapExchangeOptions {
   int compression_level = 6;  // zlib, 1..9
 
   // Anti-entropy digests (tile_digest_t, one message per 320 tiles), Trickle-like: the
-  // interval starts at digest_min_interval_s after our map changed or a new peer appeared and
-  // doubles after each round up to digest_max_interval_s, so a quiet team sends little. The
+  // interval starts at digest_min_interval_s after our own Δ-map went out (afterMapChange), a
+  // new peer appeared or one restarted, and doubles after each round up to
+  // digest_max_interval_s, so a quiet team sends little (forwards of a peer's change do not
+  // restart it: the peer's own digests advertise that change). The
   // maximum bounds how long a lost dispatch can stay unnoticed (at 8 s and 352 tiles, a quiet
   // robot sends 2 x 1360 bytes every 8 s).
   double digest_min_interval_s = 1.0;
   double digest_max_interval_s = 8.0;
 
   // Asking for tiles a digest shows we lack: at most one request per peer per
-  // request_interval_s, of at most max_request_tiles tiles; a tile asked for is not asked again
-  // before request_retry_s.
+  // request_interval_s (doubling, up to 32x, while the peer sends no batch), of at most
+  // max_request_tiles tiles; a tile asked for is not asked again before request_retry_s.
   double request_interval_s = 0.5;
   double request_retry_s = 1.5;
   int max_request_tiles = 64;  // 1..tile_request_t::MAX_TILES
@@ -109,7 +111,8 @@ class MapExchange {
                  core::TimestampUs now_us, core::DeltaMapper* mapper);
 
   // Call after DeltaMapper::applyJob() accepted a Δ-map: dispatches its dirty tiles now (when
-  // tracking well) and restarts the digest interval. poll() would dispatch them too.
+  // tracking well) and restarts the digest interval. poll() would dispatch them too, but
+  // without the quick digests that repair a lost dispatch.
   void afterMapChange(core::DeltaMapper* mapper, core::TimestampUs now_us);
   // Once per loop cycle: dispatches dirty tiles, sends due digests, requests and answers.
   void poll(core::DeltaMapper* mapper, core::TimestampUs now_us);

@@ -16,9 +16,11 @@
 #include "hal/files/png_codec.h"
 #include "tests/fuzz/carmen_line_fuzz_body.h"
 #include "tests/fuzz/config_delta_mapper_fuzz_body.h"
+#include "tests/fuzz/exchange_on_message_fuzz_body.h"
 #include "tests/fuzz/files_fuzz_body.h"
 #include "tests/fuzz/lcm_checked_decode_fuzz_body.h"
 #include "tests/fuzz/world_layout_fuzz_body.h"
+#include "tests/fuzz_replay/exchange_seeds.h"
 #include "tests/fuzz_replay/lcm_seeds.h"
 #include "tests/fuzz_replay/replay_mutator.h"
 
@@ -136,6 +138,33 @@ TEST(LcmCheckedDecodeFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
     Bytes input = randomBytes(&rng, 1 + rng() % 200);
     input[0] |= 0x80;
     hal::fuzzCheckedDecode(input.data(), input.size());
+  }
+}
+
+TEST(ExchangeOnMessageFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
+  // The in-code seeds reach the merge: a fresh robot accepts their batches and asks for the
+  // versions the digest shows.
+  {
+    daemon::FuzzRobot robot = daemon::makeFuzzRobot(1000000);
+    const deltamap::map_tiles_t batch = exchangeSeedBatch(3, 5, 2);
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(batch.getEncodedSize()));
+    batch.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    robot.exchange->onMessage(daemon::ExchangeChannel::kTiles, bytes.data(), bytes.size(), 1100000,
+                              robot.mapper.get());
+    EXPECT_EQ(robot.exchange->counters().batches_accepted, 1u);
+    EXPECT_GT(robot.exchange->counters().cells_changed, 0u);
+  }
+  std::vector<Bytes> seeds = seedsOf("exchange_on_message_fuzz", {});
+  for (const ExchangeSeed& s : exchangeSeeds()) seeds.push_back(s);
+  EXPECT_GE(replay(seeds, 150, 150, 400, false, 19, daemon::fuzzExchangeOnMessage), 750);
+  // Random bodies behind a correct hash on every channel.
+  std::mt19937 rng(20);
+  for (int i = 0; i < 300; ++i) {
+    Bytes input = randomBytes(&rng, 4 + rng() % 300);
+    input[0] = static_cast<std::uint8_t>(0x80 | (i % 4));
+    input[1] = 0;
+    input[2] = static_cast<std::uint8_t>(input.size() - 3);
+    daemon::fuzzExchangeOnMessage(input.data(), input.size());
   }
 }
 

@@ -38,20 +38,20 @@ std::vector<std::uint8_t> encodeSeed(int type, T msg) {
 inline std::vector<std::vector<std::uint8_t>> lcmSeeds() {
   std::vector<std::vector<std::uint8_t>> seeds;
   seeds.push_back(encodeSeed(0, deltamap::map_tiles_t()));
-  deltamap::tile_digest_t digest;
+  deltamap::tile_digest_t digest{};
   digest.total_tiles = 12;
   digest.first_tile = 2;
   digest.entry_count = 3;
   digest.versions = {1, 0, 5};
   seeds.push_back(encodeSeed(1, digest));
   seeds.push_back(encodeSeed(2, deltamap::tile_request_t()));
-  deltamap::pose_t pose;
+  deltamap::pose_t pose{};
   pose.x_m = 1.5;
   pose.theta_rad = -0.5;
   pose.match_quality = 0.8f;
   pose.tracking_state = deltamap::pose_t::TRACKING_OK;
   seeds.push_back(encodeSeed(3, pose));
-  deltamap::laser_scan_t scan;
+  deltamap::laser_scan_t scan{};
   scan.angle_min_rad = -1.5;
   scan.angle_increment_rad = 0.01;
   scan.range_min_m = 0.1f;
@@ -63,7 +63,7 @@ inline std::vector<std::vector<std::uint8_t>> lcmSeeds() {
   seeds.push_back(encodeSeed(5, deltamap::odometry_t()));
   seeds.push_back(encodeSeed(6, deltamap::velocity_command_t()));
   seeds.push_back(encodeSeed(7, deltamap::sim_clock_t()));
-  deltamap::robot_status_t status;
+  deltamap::robot_status_t status{};
   status.active_goal_id = -1;
   status.counter_count = 2;
   status.counter_name = {"scans", "tiles.sent"};

@@ -24,6 +24,7 @@
 #include "hal/lcm/checked_decode.h"
 #include "hal/lcm/tile_batch.h"
 #include "hal/lcm/tile_codec.h"
+#include "simulator/sim_hal/sim_network.h"
 #include "tests/support/allocation_counter.h"
 
 namespace deltamap::daemon {
@@ -604,6 +605,80 @@ TEST(MapExchangeTest, ALostRobotDispatchesNothingAndKeepsItsDirtyTiles) {
   a.blind = false;
   ASSERT_TRUE(team.runUntilConverged(10.0));
   EXPECT_TRUE(holdsChange(team.robot(1), kChange, CellState::kOccupied));
+}
+
+// Figures: how long a change takes to reach every map over deltamap-sim's network model
+// (sim::SimNetwork: multicast, 5 ms latency + up to 2 ms jitter as config/test1.yaml, per-copy
+// loss), with the loop at the simulator's scan rate (10 Hz). 3 robots, 24 changes (additions
+// and removals at random places, 30 s apart) per loss rate. Printed; the test asserts that every
+// change reaches every map within 60 s.
+TEST(MapExchangeFiguresTest, TimeForAChangeToReachEveryMapOverTheSimulatedNetwork) {
+  for (double loss : {0.0, 0.3, 0.5}) {
+    sim::SimNetworkOptions no;
+    no.default_link.latency_s = 0.005;
+    no.default_link.jitter_s = 0.002;
+    no.default_link.loss_probability = loss;
+    sim::SimNetwork net(no, 3, 41);
+    TimestampUs now = 10000000;
+    std::vector<std::unique_ptr<Robot>> robots;
+    for (int i = 0; i < 3; ++i) robots.push_back(makeRobot(i, now));
+    std::vector<sim::NetworkMessage> inbox;
+    std::int64_t steps = 0;
+    const auto step = [&] {
+      for (int i = 0; i < 3; ++i) {
+        Robot& r = *robots[static_cast<std::size_t>(i)];
+        if (steps % 10 == 0) r.scan(now);
+        net.receive(i, now, &inbox);
+        for (const sim::NetworkMessage& m : inbox) {
+          r.exchange->onMessage(m.channel.c_str(), m.bytes.data(), m.bytes.size(), now,
+                                r.mapper.get());
+        }
+        r.exchange->poll(r.mapper.get(), now);
+        r.exchange->drain([&](const OutgoingMessage& m) {
+          net.broadcast(i, m.channel_name, m.data, m.size, now);
+        });
+      }
+      ++steps;
+      now += 100000;
+    };
+    std::mt19937 rng(43);
+    std::vector<double> took;
+    for (int k = 0; k < 24; ++k) {
+      Robot& r = *robots[static_cast<std::size_t>(k % 3)];
+      // A 1.2 m x 0.8 m container somewhere in the open hall (x 13-33 m, y 5-23 m).
+      const int x0 = 260 + static_cast<int>(rng() % 380), y0 = 100 + static_cast<int>(rng() % 340);
+      const core::CellWindow w{x0, y0, x0 + 24, y0 + 16};
+      const bool occupied = !holdsChange(r, w, CellState::kOccupied);
+      if (changeMap(&r, w, occupied) == 0) continue;
+      r.exchange->afterMapChange(r.mapper.get(), now);
+      const TimestampUs start = now;
+      const CellState want = occupied ? CellState::kOccupied : CellState::kFree;
+      bool reached = false;
+      while (!reached && now - start <= 60000000) {
+        step();
+        reached = true;
+        for (const auto& other : robots) reached = reached && holdsChange(*other, w, want);
+      }
+      EXPECT_TRUE(reached) << "loss " << loss << " change " << k;
+      took.push_back(core::usToSeconds(now - start));
+      for (int i = 0; i < 300; ++i) step();  // 30 s until the next change
+    }
+    std::sort(took.begin(), took.end());
+    double sum = 0.0;
+    for (double t : took) sum += t;
+    std::uint64_t bytes = 0;
+    for (const auto& r : robots) {
+      for (const ChannelCounters& c : r->exchange->counters().channel) bytes += c.bytes_sent;
+    }
+    std::printf(
+        "simulated network, loss %.0f %%: %zu changes reached all 3 maps in mean %.2f s, median "
+        "%.2f s, max %.2f s (loop 10 Hz, 5+2 ms latency); %llu bytes sent in %.0f s\n",
+        100 * loss, took.size(), sum / std::max<std::size_t>(1, took.size()),
+        took.empty() ? 0.0 : took[took.size() / 2], took.empty() ? 0.0 : took.back(),
+        static_cast<unsigned long long>(bytes), core::usToSeconds(now - 10000000));
+    RecordProperty("mean_s_loss_" + std::to_string(static_cast<int>(100 * loss)),
+                   std::to_string(sum / std::max<std::size_t>(1, took.size())));
+  }
 }
 
 // ---- Refusals --------------------------------------------------------------------------------
