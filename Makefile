@@ -17,7 +17,8 @@ SANITIZERS  ?= asan tsan
 all: build
 
 help:
-	@echo "make demo    - simulated warehouse team: maps, metrics and plots in $(DEMO_OUT)/"
+	@echo "make demo    - the warehouse team over LCM (deltamap-world + 3 deltamapd + deltamap-view):"
+	@echo "               maps, metrics and plots in $(DEMO_OUT)/ (DEMO_SPEED=5 DEMO_DURATION=600)"
 	@echo "make test    - build and run the whole test suite (Release, then ASan+UBSan and TSan)"
 	@echo "make bench   - run the benchmarks and print their figures"
 	@echo "make deps    - install the Debian packages (idempotent)"
@@ -48,7 +49,7 @@ ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_
   delta_merge_test team_merge_test lms200_test hal_p2os_test serial_test hal_files_test \
   hal_carmen_test checked_decode_test tile_batch_test lcmtypes_test daemon_config_test \
   fuzz_replay_test core_motion_test daemon_persistence_test daemon_transport_test \
-  daemon_rt_loop_test daemon_app_test
+  daemon_rt_loop_test daemon_app_test deltamap_view_test
 test-asan: deps
 	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null

@@ -23,9 +23,19 @@ deltamap_library(deltamap_test_team_run
               deltamap_hal_files)
 target_compile_definitions(deltamap_test_team_run PRIVATE
   DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
-deltamap_test(team_test
-  SOURCES team_test.cpp
-  DEPS deltamap_test_team_run yaml-cpp
-  LABELS team integration slow
-  TIMEOUT 900)
+# Each test runs a whole team (four processes at a multiple of real time): they hold one
+# resource lock so two never compete for the cores at once (deltamap_test's registration, plus
+# RESOURCE_LOCK). About 4 minutes in all.
+add_executable(team_test team_test.cpp)
+target_compile_options(team_test PRIVATE ${DELTAMAP_WARNING_FLAGS})
+target_link_libraries(team_test PRIVATE deltamap_test_team_run yaml-cpp GTest::gtest GTest::gmock
+                                        GTest::gtest_main)
+target_compile_definitions(team_test PRIVATE
+  DELTAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DELTAMAP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+  DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
+set_target_properties(team_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+gtest_discover_tests(team_test
+  DISCOVERY_MODE PRE_TEST
+  PROPERTIES TIMEOUT 900 LABELS "team:integration:slow" RESOURCE_LOCK deltamap_team)
 add_dependencies(team_test deltamap-world deltamapd team_lcm_probe)
