@@ -39,3 +39,8 @@ gtest_discover_tests(team_test
   DISCOVERY_MODE PRE_TEST
   PROPERTIES TIMEOUT 900 LABELS "team:integration:slow" RESOURCE_LOCK deltamap_team)
 add_dependencies(team_test deltamap-world deltamapd team_lcm_probe)
+# docs/operators-guide.md's configuration reference matches `deltamapd --print-config`.
+add_test(NAME OperatorsGuide.ConfigReferenceIsCurrent
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/config-reference.sh ${PROJECT_BINARY_DIR} --check)
+set_tests_properties(OperatorsGuide.ConfigReferenceIsCurrent PROPERTIES
+  LABELS "docs:integration" TIMEOUT 60)
