@@ -152,6 +152,17 @@ void changeReachesEveryMap(int loss_percent, const std::string& name) {
       loss_percent, held.changed_cells, slot.width(), slot.height(), held.changed_agree_truth,
       seen_sim, held_sim - seen_sim, held_wall - seen_wall, kPollMs);
   EXPECT_GE(seen_sim, kChangeAtS);  // nothing "changed" before the forklift moved
+  // Every message on every channel is of a deltamap type, so lcm-spy (its jar holds every type
+  // of lcmtypes/, test lcmtypes_java_load) decodes the whole team.
+  run.withMonitor([&](tools::TeamMonitor& m) {
+    std::uint64_t foreign = 0, messages = 0;
+    for (const auto& [key, t] : m.traffic()) {
+      foreign += t.foreign_type;
+      messages += t.messages;
+    }
+    EXPECT_EQ(foreign, 0u) << "of " << messages << " messages";
+    EXPECT_GE(m.traffic().size(), 3u * 6u);  // tiles, digests, poses, status, SIM_* per robot
+  });
   EXPECT_GE(held.changed_agree_truth, held.changed_cells * 8 / 10)
       << "r1's merged change is mostly wrong";
   for (int k = 0; k < run.robots() && loss_percent > 0; ++k) {

@@ -9,8 +9,17 @@
 #include <limits>
 
 #include "core/grid/acceptance_index.h"
+#include "deltamap/auction_call_t.hpp"
+#include "deltamap/award_ack_t.hpp"
+#include "deltamap/award_t.hpp"
+#include "deltamap/bid_t.hpp"
+#include "deltamap/goal_t.hpp"
 #include "deltamap/header_t.hpp"
+#include "deltamap/laser_scan_t.hpp"
+#include "deltamap/odometry_t.hpp"
+#include "deltamap/tile_digest_t.hpp"
 #include "deltamap/tile_request_t.hpp"
+#include "deltamap/velocity_command_t.hpp"
 #include "hal/lcm/channels.h"
 #include "hal/lcm/checked_decode.h"
 #include "hal/lcm/tile_batch.h"
@@ -86,6 +95,34 @@ const char* modeName(int mode) {
 }
 
 std::string robotName(int id) { return "R" + std::to_string(id); }
+
+// The type hash (first 8 bytes) of every deltamap message: what lcm-spy's jar can decode.
+bool isDeltamapType(const std::uint8_t* data, std::size_t size) {
+  if (size < 8) return false;
+  std::uint64_t h = 0;
+  for (int i = 0; i < 8; ++i) h = h << 8 | data[i];
+  const auto hash = static_cast<std::int64_t>(h);
+  static const std::int64_t kHashes[] = {
+      static_cast<std::int64_t>(deltamap::auction_call_t::getHash()),
+      static_cast<std::int64_t>(deltamap::award_ack_t::getHash()),
+      static_cast<std::int64_t>(deltamap::award_t::getHash()),
+      static_cast<std::int64_t>(deltamap::bid_t::getHash()),
+      static_cast<std::int64_t>(deltamap::goal_t::getHash()),
+      static_cast<std::int64_t>(deltamap::laser_scan_t::getHash()),
+      static_cast<std::int64_t>(deltamap::map_tiles_t::getHash()),
+      static_cast<std::int64_t>(deltamap::odometry_t::getHash()),
+      static_cast<std::int64_t>(deltamap::pose_t::getHash()),
+      static_cast<std::int64_t>(deltamap::robot_status_t::getHash()),
+      static_cast<std::int64_t>(deltamap::sim_clock_t::getHash()),
+      static_cast<std::int64_t>(deltamap::tile_digest_t::getHash()),
+      static_cast<std::int64_t>(deltamap::tile_request_t::getHash()),
+      static_cast<std::int64_t>(deltamap::velocity_command_t::getHash()),
+  };
+  for (std::int64_t k : kHashes) {
+    if (k == hash) return true;
+  }
+  return false;
+}
 
 }  // namespace
 
@@ -177,6 +214,7 @@ void TeamMonitor::onMessage(const std::string& channel, const std::uint8_t* data
   }
   const int sender = senderOf(data, size);
   Traffic& t = traffic_[{channel, sender}];
+  if (!isDeltamapType(data, size)) ++t.foreign_type;
   ++t.messages;
   t.payload_bytes += size;
   t.wire_bytes += wireBytes(channel, size);
@@ -520,12 +558,13 @@ Status TeamMonitor::writeMetrics(const std::string& dir) const {
   if (Status s = close("acceptance_initial_truth.csv", f); !s) return s;
   // Traffic.
   if (Status s = open("bytes.csv", &f); !s) return s;
-  std::fprintf(f, "channel,sender,messages,payload_bytes,wire_bytes\n");
+  std::fprintf(f, "channel,sender,messages,payload_bytes,wire_bytes,foreign_type\n");
   for (const auto& [key, t] : traffic_) {
-    std::fprintf(f, "%s,%d,%llu,%llu,%llu\n", key.first.c_str(), key.second,
+    std::fprintf(f, "%s,%d,%llu,%llu,%llu,%llu\n", key.first.c_str(), key.second,
                  static_cast<unsigned long long>(t.messages),
                  static_cast<unsigned long long>(t.payload_bytes),
-                 static_cast<unsigned long long>(t.wire_bytes));
+                 static_cast<unsigned long long>(t.wire_bytes),
+                 static_cast<unsigned long long>(t.foreign_type));
   }
   if (Status s = close("bytes.csv", f); !s) return s;
   // Bytes per dispatch against the whole map + time-map.
@@ -644,6 +683,17 @@ std::vector<std::string> TeamMonitor::summary() const {
   }
   std::uint64_t refused = 0;
   for (const auto& [channel, n] : refused_) refused += n;
+  std::map<std::string, std::uint64_t> channels;
+  std::uint64_t foreign = 0;
+  for (const auto& [key, t] : traffic_) {
+    channels[key.first] += t.messages;
+    foreign += t.foreign_type;
+  }
+  std::snprintf(line, sizeof(line),
+                "monitor: %zu channels heard, %llu messages of a type outside lcmtypes/ "
+                "(lcm-spy decodes all the others)",
+                channels.size(), static_cast<unsigned long long>(foreign));
+  lines.emplace_back(line);
   std::snprintf(line, sizeof(line), "monitor: truth tiles %d/%d, %llu messages refused",
                 truth_.tilesReceived(), truth_.tileCount(),
                 static_cast<unsigned long long>(refused));

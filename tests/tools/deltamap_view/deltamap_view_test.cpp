@@ -145,6 +145,9 @@ TEST(TeamMonitorTest, CountsBytesPerChannelAndSenderAndRefusesMalformedMessages)
   EXPECT_EQ(good.messages, 2u);
   EXPECT_EQ(good.payload_bytes, 2 * p.size());
   EXPECT_EQ(good.wire_bytes, 2 * wireBytes(hal::robotChannel(3, hal::kRobotPose), p.size()));
+  EXPECT_EQ(good.foreign_type, 0u);  // a deltamap type: lcm-spy decodes it
+  // Garbage is of no deltamap type (whatever its channel).
+  EXPECT_EQ(traffic.at({hal::robotChannel(4, hal::kRobotStatus), 0x5A5A5A5A}).foreign_type, 1u);
   const auto& refused = monitor->refused();
   EXPECT_EQ(refused.at(hal::robotChannel(4, hal::kRobotPose)), 3u);
   EXPECT_EQ(refused.at(hal::robotChannel(4, hal::kRobotStatus)), 1u);
