@@ -156,11 +156,13 @@ void changeReachesEveryMap(int loss_percent, const std::string& name) {
   // of lcmtypes/, test lcmtypes_java_load) decodes the whole team.
   run.withMonitor([&](tools::TeamMonitor& m) {
     std::uint64_t foreign = 0, messages = 0;
+    std::string where;
     for (const auto& [key, t] : m.traffic()) {
       foreign += t.foreign_type;
       messages += t.messages;
+      if (t.foreign_type > 0) where += " " + key.first;
     }
-    EXPECT_EQ(foreign, 0u) << "of " << messages << " messages";
+    EXPECT_EQ(foreign, 0u) << "of " << messages << " messages, on" << where;
     EXPECT_GE(m.traffic().size(), 3u * 6u);  // tiles, digests, poses, status, SIM_* per robot
   });
   EXPECT_GE(held.changed_agree_truth, held.changed_cells * 8 / 10)

@@ -214,7 +214,8 @@ void TeamMonitor::onMessage(const std::string& channel, const std::uint8_t* data
   }
   const int sender = senderOf(data, size);
   Traffic& t = traffic_[{channel, sender}];
-  if (!isDeltamapType(data, size)) ++t.foreign_type;
+  // LCM_SELF_TEST: each LCM UDP provider's start-up check (LCM's, not ours).
+  if (!isDeltamapType(data, size) && channel != "LCM_SELF_TEST") ++t.foreign_type;
   ++t.messages;
   t.payload_bytes += size;
   t.wire_bytes += wireBytes(channel, size);

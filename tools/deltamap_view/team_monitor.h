@@ -103,7 +103,8 @@ struct Traffic {
   std::uint64_t messages = 0;
   std::uint64_t payload_bytes = 0;  // whole LCM messages (hash included)
   std::uint64_t wire_bytes = 0;     // + LCM header, channel name, UDP/IPv4 headers per fragment
-  std::uint64_t foreign_type = 0;   // messages of no lcmtypes/ type (lcm-spy cannot decode them)
+  std::uint64_t foreign_type = 0;   // messages of no lcmtypes/ type (lcm-spy cannot decode
+                                    // them), LCM's own LCM_SELF_TEST left out
 };
 
 // Bytes on the wire of one LCM message of payload_bytes on channel (small-message format: 8-byte
