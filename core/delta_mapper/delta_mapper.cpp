@@ -295,6 +295,16 @@ Status DeltaMapper::mergePeerRows(const PeerTile& tile, int y0, int y1, PeerTile
         changed->y1 = std::max(changed->y1, y + 1);
       } else if (now != map_.stateOf(part.log_odds[k])) {
         ++out->kept_disagreeing;
+        const double own = time_map_.value(static_cast<std::int64_t>(y) * map_width + x);
+        bool tied;
+        if (part.time_quantized != nullptr) {
+          const double clamped = std::fmin(1.0, std::fmax(0.0, own));
+          tied = std::lround(clamped * 255.0) == part.time_quantized[k];
+        } else {
+          const double peer = part.time_values[k];
+          tied = std::fabs(peer - own) <= kTeamMergeTimeTie * std::fmax(peer, own);
+        }
+        if (tied) ++out->kept_disagreeing_tied;
       }
     }
   }

@@ -83,6 +83,9 @@ struct PeerTileOutcome {
   // Cells where ours won the join and its tri-state differs from the peer's: the peer lacks
   // what the team merge would give it.
   std::int64_t kept_disagreeing = 0;
+  // ... of them, cells where the time values tied (equal 8-bit values, or within
+  // kTeamMergeTimeTie) and the larger log-odds decided.
+  std::int64_t kept_disagreeing_tied = 0;
 };
 
 // The paper's Algorithm 1 as a pure state machine. Events in (onOdometry, onScan, onPeerTile),

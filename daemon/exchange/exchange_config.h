@@ -28,7 +28,7 @@ void visitMapExchangeOptions(V& v, MapExchangeOptions* o) {
   v.value("resend_tiles_per_s", &o->resend_tiles_per_s, 0.1, 1e6);
   v.value("resend_burst_tiles", &o->resend_burst_tiles, 1, 100000);
   v.value("min_request_gap_s", &o->min_request_gap_s, 0.0, 3600.0);
-  v.value("reply_to_disagreement", &o->reply_to_disagreement);
+  v.value("disagreement_reply", &o->disagreement_reply);  // none, ties or all
   v.value("restart_seq_gap", &o->restart_seq_gap, 1, 1000000);
 }
 

@@ -51,7 +51,37 @@ core::Status MapExchangeOptions::validate() const {
     return core::invalidArgument("exchange.min_request_gap_s must be >= 0");
   }
   if (restart_seq_gap < 1) return core::invalidArgument("exchange.restart_seq_gap must be >= 1");
+  DisagreementReply reply;
+  if (!disagreementReplyFromName(disagreement_reply, &reply)) {
+    return core::invalidArgument("exchange.disagreement_reply must be none, ties or all, not '" +
+                                 disagreement_reply + "'");
+  }
   return core::Status::ok();
+}
+
+const char* disagreementReplyName(MapExchangeOptions::DisagreementReply reply) {
+  switch (reply) {
+    case MapExchangeOptions::DisagreementReply::kNone:
+      return "none";
+    case MapExchangeOptions::DisagreementReply::kTies:
+      return "ties";
+    case MapExchangeOptions::DisagreementReply::kAll:
+      return "all";
+  }
+  return "ties";
+}
+
+bool disagreementReplyFromName(const std::string& name,
+                               MapExchangeOptions::DisagreementReply* out) {
+  for (auto r :
+       {MapExchangeOptions::DisagreementReply::kNone, MapExchangeOptions::DisagreementReply::kTies,
+        MapExchangeOptions::DisagreementReply::kAll}) {
+    if (name == disagreementReplyName(r)) {
+      *out = r;
+      return true;
+    }
+  }
+  return false;
 }
 
 std::int8_t wireTrackingState(core::TrackingState state) {
@@ -72,6 +102,7 @@ namespace {
 using internal::kNever;
 using internal::SeqVerdict;
 using TilesMsg = deltamap::map_tiles_t;
+using Reply = MapExchangeOptions::DisagreementReply;
 using DigestMsg = deltamap::tile_digest_t;
 using RequestMsg = deltamap::tile_request_t;
 
@@ -143,6 +174,7 @@ class MapExchange::Impl {
     hal::reserveMessage(&tx_digest_);
     hal::reserveMessage(&tx_request_);
     digest_interval_s_ = options.digest_min_interval_s;
+    disagreementReplyFromName(options.disagreement_reply, &reply_);
   }
 
   void onMessage(ExchangeChannel channel, const std::uint8_t* data, std::size_t size,
@@ -344,8 +376,10 @@ class MapExchange::Impl {
     const bool was_missing = peer->isMissing(t);
     peer->merged[ti] = std::max(peer->merged[ti], tile.version);
     updateMissing(peer, t, was_missing);
-    if (options_.reply_to_disagreement && outcome.kept_disagreeing > 0 &&
-        peer->replied[ti] != tile.version) {
+    const std::int64_t owed = reply_ == Reply::kAll    ? outcome.kept_disagreeing
+                              : reply_ == Reply::kTies ? outcome.kept_disagreeing_tied
+                                                       : 0;
+    if (owed > 0 && peer->replied[ti] != tile.version) {
       peer->replied[ti] = tile.version;
       if (resend_.add(t)) ++counters_.disagreement_replies;
     }
@@ -578,6 +612,7 @@ class MapExchange::Impl {
   std::array<int, 256> peer_slot_{};
   core::TimestampUs operator_last_request_us_ = kNever;
   std::array<std::int64_t, kExchangeChannelCount> seq_{};
+  Reply reply_ = Reply::kTies;
   double digest_interval_s_ = 1.0;
   bool dirty_from_own_change_ = false;  // afterMapChange() marked tiles not dispatched yet
   core::TimestampUs next_digest_us_ = kNever;

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "core/delta_mapper/delta_mapper.h"
 #include "core/types/status.h"
@@ -48,10 +49,20 @@ struct MapExchangeOptions {
   int resend_burst_tiles = 128;
   // A request from a sender sooner than this after its previous one is refused (kRateLimited).
   double min_request_gap_s = 0.1;
-  // After merging a peer's tile, when cells we kept (ours won the join) still differ in
-  // tri-state from the peer's, the peer lacks the join's winner there: send ours (once per
-  // peer tile version). Without it a tie in the 8-bit time value can leave two maps differing.
-  bool reply_to_disagreement = true;
+  // After merging a peer's tile, cells we kept (ours won the join) that still differ in
+  // tri-state from the peer's are missing from the peer's map: reply with our tile (once per
+  // peer tile version)?
+  //   ties: only when the time values tied (equal 8-bit values; the larger log-odds decided).
+  //     Without it two robots that observed a cell at the same moment can differ for good.
+  //   all: also when our time value was newer. That completes the join at once, but our
+  //     newer value is often a cell our rays crossed while our map still shows what was there
+  //     before (the time-map is refreshed by every ray, the map only by Δ-mapping): on the
+  //     tuning set (demo.yaml seeds 1-2, 1800 s) replies to all cost 3 of 253 changes mapped
+  //     within 60 s and +0.1 points of false changes, against none.
+  //   none: never.
+  // Config key disagreement_reply: "none", "ties" or "all".
+  enum class DisagreementReply { kNone, kTies, kAll };
+  std::string disagreement_reply = "ties";
   // A seq more than this below the last one accepted from a sender on a channel is taken as a
   // restart whose first messages were lost (seq 0 is always a restart); closer ones are
   // reordered or replayed messages, refused. A restarted robot whose first messages were lost
@@ -61,6 +72,10 @@ struct MapExchangeOptions {
 
   core::Status validate() const;
 };
+
+// "none", "ties", "all"; and back (false for another name).
+const char* disagreementReplyName(MapExchangeOptions::DisagreementReply reply);
+bool disagreementReplyFromName(const std::string& name, MapExchangeOptions::DisagreementReply* out);
 
 // The map exchange of one robot (issue 12, DESIGN.md "Map exchange"): a transport-agnostic
 // protocol engine over map_tiles_t, tile_digest_t and tile_request_t. No threads, no clock, no

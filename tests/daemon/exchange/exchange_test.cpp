@@ -359,12 +359,15 @@ TEST(MapExchangeTest, RefusesInvalidOptionsAndTileSizes) {
 TEST(MapExchangeTest, ConfigVisitorReadsAndPrintsTheSameKeys) {
   MapExchangeOptions o;
   o.digest_max_interval_s = 20.0;
-  o.reply_to_disagreement = false;
+  o.disagreement_reply = "none";
   const std::string text = printMapExchangeOptions(o);
   MapExchangeOptions back;
   ASSERT_TRUE(readMapExchangeOptions(YAML::Load(text), "test", &back).isOk()) << text;
   EXPECT_EQ(back.digest_max_interval_s, 20.0);
-  EXPECT_FALSE(back.reply_to_disagreement);
+  EXPECT_EQ(back.disagreement_reply, "none");
+  MapExchangeOptions wrong;
+  wrong.disagreement_reply = "sometimes";
+  EXPECT_FALSE(wrong.validate().isOk());
   const core::Status bad = readMapExchangeOptions(YAML::Load("max_peerz: 3"), "test", &back);
   EXPECT_FALSE(bad.isOk());
   EXPECT_NE(bad.message().find("max_peerz"), std::string::npos) << bad.message();
@@ -559,10 +562,10 @@ TEST(MapExchangeTest, ARestartWhoseFirstMessagesWereLostIsStillNoticed) {
 // it; unless it answers, the other never learns it lost the tie and the maps differ for good.
 TEST(MapExchangeTest, ARobotThatWinsTheJoinAnswersSoTiesConverge) {
   const core::CellWindow block{320, 240, 360, 260};  // the block at x 16-18 m, y 12-13 m
-  for (bool reply : {true, false}) {
+  for (const char* reply : {"ties", "all", "none"}) {
     Team team(0.0, 31);
     MapExchangeOptions o;
-    o.reply_to_disagreement = reply;
+    o.disagreement_reply = reply;
     team.add(makeRobot(0, team.now(), o));
     team.add(makeRobot(1, team.now(), o));
     Robot& a = team.robot(0);
@@ -572,15 +575,43 @@ TEST(MapExchangeTest, ARobotThatWinsTheJoinAnswersSoTiesConverge) {
     ASSERT_GT(changeMap(&a, block, false), 0);  // a: gone, observed now
     ASSERT_EQ(changeMap(&b, block, true), 0);   // b: still there, observed now
     a.exchange->afterMapChange(a.mapper.get(), team.now());
+    const bool replies = std::string(reply) != "none";
     const bool converged = team.runUntilConverged(60.0);
-    EXPECT_EQ(converged, reply);
-    if (reply) {
+    EXPECT_EQ(converged, replies) << reply;
+    if (replies) {
       EXPECT_GE(b.exchange->counters().disagreement_replies, 1u);
       EXPECT_TRUE(holdsChange(a, block, CellState::kOccupied));  // the join's winner
     } else {
       EXPECT_EQ(b.exchange->counters().disagreement_replies, 0u);
       EXPECT_EQ(Team::differingCells(a, b), block.width() * block.height());
     }
+  }
+}
+
+// Our time value newer than the peer's (our rays crossed the cells later) but our map differs:
+// with "ties" we do not answer (our own Δ-mapping settles it, or the peer's newer evidence
+// comes later); with "all" we do, and the peer takes our cells.
+TEST(MapExchangeTest, NewerDisagreeingCellsAreAnsweredOnlyWithAll) {
+  const core::CellWindow block{320, 240, 360, 260};
+  for (const char* reply : {"ties", "all"}) {
+    Team team(0.0, 37);
+    MapExchangeOptions o;
+    o.disagreement_reply = reply;
+    team.add(makeRobot(0, team.now(), o));
+    team.add(makeRobot(1, team.now(), o));
+    Robot& a = team.robot(0);
+    Robot& b = team.robot(1);
+    a.blind = b.blind = true;
+    // a saw the block gone; 20 s later b refreshed its (old) block: b's value is newer.
+    ASSERT_GT(changeMap(&a, block, false), 0);
+    for (int k = 1; k <= 200; ++k) a.scan(team.now() + k * 100000);
+    for (int k = 1; k <= 200; ++k) b.scan(team.now() + k * 100000);
+    ASSERT_EQ(changeMap(&b, block, true), 0);
+    a.exchange->afterMapChange(a.mapper.get(), team.now() + 20000000);
+    team.runFor(30.0);
+    const bool all = std::string(reply) == "all";
+    EXPECT_EQ(team.converged(), all) << reply;
+    EXPECT_EQ(b.exchange->counters().disagreement_replies > 0, all) << reply;
   }
 }
 
