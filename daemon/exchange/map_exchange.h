@@ -52,14 +52,17 @@ struct MapExchangeOptions {
   // After merging a peer's tile, cells we kept (ours won the join) that still differ in
   // tri-state from the peer's are missing from the peer's map: reply with our tile (once per
   // peer tile version)?
-  //   ties: only when the time values tied (equal 8-bit values; the larger log-odds decided).
-  //     Without it two robots that observed a cell at the same moment can differ for good.
-  //   all: also when our time value was newer. That completes the join at once, but our
-  //     newer value is often a cell our rays crossed while our map still shows what was there
-  //     before (the time-map is refreshed by every ray, the map only by Δ-mapping): on the
-  //     tuning set (demo.yaml seeds 1-2, 1800 s) replies to all cost 3 of 253 changes mapped
-  //     within 60 s and +0.1 points of false changes, against none.
+  //   ties: only where the time values tied (equal 8-bit values; the larger log-odds decided).
+  //     Without it two robots that observed a cell at the same moment can differ for good
+  //     (exchange_test); in a team ties are common (values copied from the same peer decay
+  //     alike).
+  //   all: also where our time value was newer. Our newer value may be a cell our rays
+  //     crossed while our map still shows what was there before (the time-map is refreshed by
+  //     every ray, the map only by Δ-mapping).
   //   none: never.
+  // Tuning set (demo.yaml, seeds 1 and 2, 1800 s, 3 robots): changes mapped within 60 s,
+  // summed over robots, none 114 + 139, ties 112 + 138, all 112 + 138 of 119 + 146 scored;
+  // false changes 0.6 / 0.8 % (none) against 0.7 / 0.8 %: within what two seeds can tell.
   // Config key disagreement_reply: "none", "ties" or "all".
   enum class DisagreementReply { kNone, kTies, kAll };
   std::string disagreement_reply = "ties";
