@@ -56,7 +56,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-motion", no_motion, "never command the base (motion.enabled: false)");
   app.add_option("--set", sets,
                  "override any key: --set mapping.tracker.beam_stride=3 (repeatable; the value "
-                 "is YAML)");
+                 "is YAML)")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_flag("--check-config", check_config,
                "check the configuration and the map without opening devices, then exit");
   app.add_flag("--print-config", print_config,

@@ -25,6 +25,7 @@ class MapExchangeEndpoint final : public ExchangeEndpoint {
   void forEachCounter(CounterVisitor visit, void* context) const override;
 
   const MapExchange& exchange() const { return *exchange_; }
+  MapExchange& mutableExchange() { return *exchange_; }
   // Outgoing messages the transport's queue could not take (lost; anti-entropy repairs).
   std::uint64_t publishRefused() const { return publish_refused_; }
 

@@ -100,6 +100,10 @@ DaemonConfig hallConfig(const TempFolder& dir, const FakeHall& hall) {
   c.persistence.snapshot_period_s = 5.0;
   c.persistence.output_dir = dir.file("out");
   c.loop.status_period_s = 0.5;
+  // The fake world server runs at 5-10x real time: deadlines in robot time get tight on a
+  // loaded machine (or under a sanitizer); this test is about persistence, not lateness.
+  c.loop.max_scan_age_ms = 5000;
+  c.loop.watchdog_deadline_ms = 5000;
   return c;
 }
 
@@ -116,7 +120,7 @@ TEST(DaemonTest, ShutdownWritesSnapshotAndExportsAndARestartResumesFromIt) {
     ASSERT_TRUE(d.isOk()) << d.status().toString();
     EXPECT_FALSE((*d)->startReport().resumed);
     StatusWatch status((*d)->lcm(), 1);
-    FakeWorldServer server((*d)->lcm(), &world, 1, 1000);
+    FakeWorldServer server((*d)->lcm(), &world, 1, 2000);
     std::atomic<bool> stop{false};
     int exit_code = -1;
     std::thread loop([&] { exit_code = (*d)->run(&stop); });
@@ -160,7 +164,7 @@ TEST(DaemonTest, ShutdownWritesSnapshotAndExportsAndARestartResumesFromIt) {
   EXPECT_LT(worst, 1e-6);
   // It carries on: the pose comes from the snapshot through odometry, tracking holds.
   StatusWatch status((*d)->lcm(), 1);
-  FakeWorldServer server((*d)->lcm(), &world, 1, 1000);
+  FakeWorldServer server((*d)->lcm(), &world, 1, 2000);
   std::atomic<bool> stop{false};
   std::thread loop([&] { (*d)->run(&stop); });
   ASSERT_TRUE(eventually([&] { return server.steps() >= 100; }));
@@ -180,7 +184,7 @@ TEST(DaemonTest, ACorruptNewestSnapshotIsSkippedWithALogLine) {
     int code = -1;
     auto d = Daemon::start(config, &code);
     ASSERT_TRUE(d.isOk());
-    FakeWorldServer server((*d)->lcm(), &world, 1, 1000);
+    FakeWorldServer server((*d)->lcm(), &world, 1, 2000);
     std::atomic<bool> stop{false};
     std::thread loop([&] { (*d)->run(&stop); });
     ASSERT_TRUE(eventually([&] { return server.steps() >= 120; }));

@@ -3,13 +3,16 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "daemon/rt_loop/map_exchange_endpoint.h"
 #include "hal/lcm/checked_decode.h"
 #include "tests/daemon/support/fake_world.h"
 #include "tests/daemon/support/temp_folder.h"
@@ -94,6 +97,7 @@ class LoopRig {
     parts.mapper = mapper_.get();
     parts.worker = worker_.get();
     parts.transport = transport_.get();
+    parts.exchange = exchange_;
     parts.snapshots = snapshots_.get();
     parts.heartbeat = &heartbeat_;
     parts.log = &log_;
@@ -122,6 +126,7 @@ class LoopRig {
   std::unique_ptr<LcmTransport> transport_;
   std::unique_ptr<SnapshotStore> store_;
   std::unique_ptr<SnapshotWriter> snapshots_;
+  ExchangeEndpoint* exchange_ = nullptr;
   LoopHeartbeat heartbeat_;
   LogRing log_;
   RtLoopOptions options_;
@@ -396,6 +401,133 @@ TEST(RtLoopTest, SteadyStateAllocatesNothingOverMinutesOfRunning) {
       static_cast<unsigned long long>(after.jobs_applied - before.jobs_applied),
       static_cast<unsigned long long>(after.snapshots_captured - before.snapshots_captured),
       static_cast<unsigned long long>(after.statuses_published - before.statuses_published),
+      static_cast<long long>(allocations));
+}
+
+// Two robots' map exchanges joined directly, both loops on this thread: each poll() hands the
+// peer what its exchange queued (a fixed ring: the bridge allocates nothing either).
+class BridgedExchange final : public ExchangeEndpoint {
+ public:
+  explicit BridgedExchange(std::unique_ptr<MapExchange> exchange) : inner_(std::move(exchange)) {}
+  void connect(BridgedExchange* peer) { peer_ = peer; }
+  std::vector<std::string> channels() const override { return inner_.channels(); }
+  void onMessage(const char* channel, const std::uint8_t* data, std::size_t size,
+                 core::TimestampUs now_us, core::DeltaMapper* mapper) override {
+    inner_.onMessage(channel, data, size, now_us, mapper);
+  }
+  void afterMapChange(core::DeltaMapper* mapper, core::TimestampUs now_us) override {
+    inner_.afterMapChange(mapper, now_us);
+    forward();
+  }
+  void poll(core::DeltaMapper* mapper, core::TimestampUs now_us) override {
+    while (count_ > 0) {
+      const Slot& m = inbox_[head_];
+      inner_.onMessage(m.channel, m.data, m.size, now_us, mapper);
+      head_ = (head_ + 1) % inbox_.size();
+      --count_;
+    }
+    inner_.poll(mapper, now_us);
+    forward();
+  }
+  int drainTo(LcmTransport*) override { return 0; }
+  void forEachCounter(CounterVisitor visit, void* context) const override {
+    inner_.forEachCounter(visit, context);
+  }
+  const ExchangeCounters& counters() const { return inner_.exchange().counters(); }
+  std::uint64_t dropped() const { return dropped_; }
+
+ private:
+  struct Slot {
+    char channel[32];
+    std::size_t size;
+    std::uint8_t data[1500];
+  };
+  void forward() {
+    OutgoingMessage m;
+    while (inner_.mutableExchange().pop(&m)) {
+      if (peer_ == nullptr) continue;
+      if (peer_->count_ == peer_->inbox_.size() || m.size > sizeof(Slot::data)) {
+        ++dropped_;
+        continue;
+      }
+      Slot& slot = peer_->inbox_[(peer_->head_ + peer_->count_) % peer_->inbox_.size()];
+      std::snprintf(slot.channel, sizeof(slot.channel), "%s", m.channel_name);
+      slot.size = m.size;
+      std::memcpy(slot.data, m.data, m.size);
+      ++peer_->count_;
+    }
+  }
+  MapExchangeEndpoint inner_;
+  BridgedExchange* peer_ = nullptr;
+  std::array<Slot, 256> inbox_{};
+  std::size_t head_ = 0, count_ = 0;
+  std::uint64_t dropped_ = 0;
+};
+
+std::unique_ptr<BridgedExchange> bridgedExchange(int robot_id, const core::DeltaMapper& mapper) {
+  MapExchangeOptions o;
+  o.robot_id = robot_id;
+  auto exchange = MapExchange::create(o, mapper);
+  EXPECT_TRUE(exchange.isOk()) << exchange.status().toString();
+  return std::make_unique<BridgedExchange>(std::move(*exchange));
+}
+
+// Two robots with the map exchange on the loop thread: robot 3 drives past the changes and
+// dispatches its Δ-maps, robot 4 stands elsewhere and merges them. After a minute, five more
+// minutes in which the forklift moves containers twice: jobs, dispatches, digests, merges of
+// peer tiles, and no allocation on the loop thread.
+TEST(RtLoopTest, TwoRobotsExchangingTilesAllocateNothingOnTheLoopThread) {
+  FakeWorldOptions wa;
+  wa.scripted = true;
+  wa.start = {3.0, 10.0, 0.0};
+  LoopRig a(wa, /*add_container=*/true);
+  FakeWorldOptions wb;
+  wb.start = {10.0, 3.0, 0.0};
+  LoopRig b(wb, /*add_container=*/true);
+  b.options_.robot_id = 4;
+  b.options_.motion.enabled = false;
+  auto xa = bridgedExchange(3, *a.mapper_);
+  auto xb = bridgedExchange(4, *b.mapper_);
+  xa->connect(xb.get());
+  xb->connect(xa.get());
+  a.exchange_ = xa.get();
+  b.exchange_ = xb.get();
+  a.build();
+  b.build();
+  auto both = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      a.cycles(1);
+      b.cycles(1);
+    }
+  };
+  both(600);
+  const std::uint64_t received_before = xb->counters().tiles_received;
+  const std::uint64_t applied_before = a.loop_->counters().jobs_applied;
+  std::int64_t allocations = 0;
+  {
+    testing::ThreadAllocationScope scope;
+    both(200);
+    a.hall_.fill(9.4, 11.0, 10.6, 12.2, false);
+    b.hall_.fill(9.4, 11.0, 10.6, 12.2, false);
+    both(1000);
+    a.hall_.fill(9.4, 7.8, 10.6, 9.0, true);
+    b.hall_.fill(9.4, 7.8, 10.6, 9.0, true);
+    both(1800);
+    allocations = scope.count();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_GE(a.loop_->counters().jobs_applied - applied_before, 1u);
+  EXPECT_GT(xa->counters().dispatches, 0u);
+  EXPECT_GT(xb->counters().tiles_received - received_before, 0u);
+  EXPECT_GT(xb->counters().cells_changed, 0u);
+  EXPECT_EQ(xa->dropped() + xb->dropped(), 0u);
+  std::printf(
+      "two robots, 5 min: robot 3 applied %llu jobs, %llu dispatches; robot 4 received "
+      "%llu tiles (%llu cells changed); %lld allocations on the loop thread\n",
+      static_cast<unsigned long long>(a.loop_->counters().jobs_applied - applied_before),
+      static_cast<unsigned long long>(xa->counters().dispatches),
+      static_cast<unsigned long long>(xb->counters().tiles_received - received_before),
+      static_cast<unsigned long long>(xb->counters().cells_changed),
       static_cast<long long>(allocations));
 }
 
