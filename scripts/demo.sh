@@ -14,6 +14,9 @@
 # (auto | 0: on this host | 1: require a namespace), DEMO_FRAME_EVERY (simulated seconds
 # between frames, default 10).
 set -euo pipefail
+# The whole script is one function, read completely before it runs: editing the file while a
+# demo runs cannot change what the running demo does.
+main() {
 
 build=$(cd "${1:?usage: demo.sh BUILD_DIR OUT_DIR}" && pwd)
 mkdir -p "${2:?usage: demo.sh BUILD_DIR OUT_DIR}"
@@ -92,10 +95,19 @@ done
 view_pid=$!
 pids+=("$view_pid")
 
-# Progress with ETA: the world server's own line (simulated time, achieved speed, ETA).
+# Progress with ETA: the world server's own line (simulated time, achieved speed, ETA), redrawn
+# every second on a terminal, else a line every 30 s.
+tick=0
 while kill -0 "$world_pid" 2>/dev/null; do
   line=$(tail -n 1 "$out/logs/world-progress.log" 2>/dev/null || true)
-  [ -n "$line" ] && printf '\r%s ' "$line"
+  if [ -n "$line" ]; then
+    if [ -t 1 ]; then
+      printf '\r%s ' "$line"
+    elif [ $((tick % 30)) = 0 ]; then
+      echo "$line"
+    fi
+  fi
+  tick=$((tick + 1))
   for i in "${!robots[@]}"; do
     kill -0 "${daemon_pids[$i]}" 2>/dev/null || die "deltamapd ${robots[$i]} exited early: $(tail -n 5 "$out/logs/deltamapd-${robots[$i]}.log")"
   done
@@ -133,3 +145,6 @@ wait "$view_pid" || status=1
 echo "demo: results in $out/ (robots/<r>/ maps and time-maps, truth/, metrics/*.csv and *.png," \
   "frames/, logs/)"
 exit $status
+}
+main "$@"
+exit
