@@ -219,10 +219,9 @@ bool refusedAsInvalid(const core::Status& s) {
 
 TEST(CheckedDecodeTest, RefusesWrongSchemaVersionAndSender) {
   using deltamap::testing::samplePose;
-  EXPECT_TRUE(refusedAsInvalid(
-      decodeMutated(samplePose(), [](deltamap::pose_t* m) {
-        m->header.schema_version = deltamap::header_t::SCHEMA_VERSION + 1;
-      })));
+  EXPECT_TRUE(refusedAsInvalid(decodeMutated(samplePose(), [](deltamap::pose_t* m) {
+    m->header.schema_version = deltamap::header_t::SCHEMA_VERSION + 1;
+  })));
   EXPECT_TRUE(refusedAsInvalid(
       decodeMutated(samplePose(), [](deltamap::pose_t* m) { m->header.sender_id = 256; })));
   EXPECT_TRUE(refusedAsInvalid(
@@ -239,15 +238,16 @@ TEST(CheckedDecodeTest, RefusesWrongSchemaVersionAndSender) {
                             [](deltamap::velocity_command_t* m) { m->header.sender_id = -2; })
                   .isOk());
   // A tool's map mirror asks for tiles as OPERATOR_ID; the world server never does.
-  EXPECT_TRUE(decodeMutated(deltamap::testing::sampleTileRequest(),
-                            [](deltamap::tile_request_t* m) { m->header.sender_id = -2; })
-                  .isOk());
+  EXPECT_TRUE(
+      decodeMutated(deltamap::testing::sampleTileRequest(), [](deltamap::tile_request_t* m) {
+        m->header.sender_id = -2;
+      }).isOk());
   EXPECT_TRUE(refusedAsInvalid(
       decodeMutated(deltamap::testing::sampleTileRequest(),
                     [](deltamap::tile_request_t* m) { m->header.sender_id = -1; })));
-  EXPECT_TRUE(refusedAsInvalid(
-      decodeMutated(deltamap::testing::sampleMapTiles(),
-                    [](deltamap::map_tiles_t* m) { m->header.sender_id = -2; })));
+  EXPECT_TRUE(
+      refusedAsInvalid(decodeMutated(deltamap::testing::sampleMapTiles(),
+                                     [](deltamap::map_tiles_t* m) { m->header.sender_id = -2; })));
 }
 
 TEST(CheckedDecodeTest, RefusesNonFinitePosesAndVelocities) {
@@ -289,8 +289,8 @@ TEST(CheckedDecodeTest, RefusesTilesThatDoNotFitTheMap) {
   // Tile column 12 of a 400-cell-wide map is 16 cells wide, not 32.
   EXPECT_TRUE(
       refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->tile_x[0] = 12; })));
-  EXPECT_TRUE(
-      refusedAsInvalid(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = -1; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = -1; })));
   // Version 0 (the tile as the sender started) is valid since schema 2.
   EXPECT_TRUE(decodeMutated(sampleMapTiles(), [](map_tiles_t* m) { m->version[0] = 0; }).isOk());
   EXPECT_TRUE(refusedAsInvalid(
