@@ -68,7 +68,7 @@ const char* disagreementReplyName(MapExchangeOptions::DisagreementReply reply) {
     case MapExchangeOptions::DisagreementReply::kAll:
       return "all";
   }
-  return "ties";
+  return "none";
 }
 
 bool disagreementReplyFromName(const std::string& name,
@@ -612,7 +612,7 @@ class MapExchange::Impl {
   std::array<int, 256> peer_slot_{};
   core::TimestampUs operator_last_request_us_ = kNever;
   std::array<std::int64_t, kExchangeChannelCount> seq_{};
-  Reply reply_ = Reply::kTies;
+  Reply reply_ = Reply::kNone;
   double digest_interval_s_ = 1.0;
   bool dirty_from_own_change_ = false;  // afterMapChange() marked tiles not dispatched yet
   core::TimestampUs next_digest_us_ = kNever;

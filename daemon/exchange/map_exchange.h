@@ -52,20 +52,20 @@ struct MapExchangeOptions {
   // After merging a peer's tile, cells we kept (ours won the join) that still differ in
   // tri-state from the peer's are missing from the peer's map: reply with our tile (once per
   // peer tile version)?
-  //   ties: only where the time values tied (equal 8-bit values; the larger log-odds decided).
-  //     Without it two robots that observed a cell at the same moment can differ for good
-  //     (exchange_test); in a team ties are common (values copied from the same peer decay
-  //     alike).
-  //   all: also where our time value was newer. Our newer value may be a cell our rays
+  //   none: never (default). Where ours won by a newer time value, the peer gets our cells the
+  //     next time we send that tile (a change of ours there, a forward, an answer); where the
+  //     values tied (equal 8-bit values, the larger log-odds decided) two maps can keep
+  //     differing in those cells until then (exchange_test shows both cases).
+  //   ties: reply where the time values tied. In a team ties are common (values copied from
+  //     the same peer decay alike).
+  //   all: reply also where our value was newer. Our newer value is often a cell our rays
   //     crossed while our map still shows what was there before (the time-map is refreshed by
-  //     every ray, the map only by Δ-mapping).
-  //   none: never.
-  // Tuning set (demo.yaml, seeds 1 and 2, 1800 s, 3 robots): changes mapped within 60 s,
-  // summed over robots, none 114 + 139, ties 112 + 138, all 112 + 138 of 119 + 146 scored;
-  // false changes 0.6 / 0.8 % (none) against 0.7 / 0.8 %: within what two seeds can tell.
-  // Config key disagreement_reply: "none", "ties" or "all".
+  //     every ray, the map only by Δ-mapping): a reply carries such stale cells to the peer.
+  // Tuning set (demo.yaml, seeds 1-5, 1800 s, 3 robots; changes mapped within 60 s summed
+  // over robots): none 654 of 692 (94.5 %), ties 642 (92.8 %, fewer or equal on every seed);
+  // all equalled ties on seeds 1-2. Config key disagreement_reply: "none", "ties" or "all".
   enum class DisagreementReply { kNone, kTies, kAll };
-  std::string disagreement_reply = "ties";
+  std::string disagreement_reply = "none";
   // A seq more than this below the last one accepted from a sender on a channel is taken as a
   // restart whose first messages were lost (seq 0 is always a restart); closer ones are
   // reordered or replayed messages, refused. A restarted robot whose first messages were lost

@@ -359,12 +359,13 @@ TEST(MapExchangeTest, RefusesInvalidOptionsAndTileSizes) {
 TEST(MapExchangeTest, ConfigVisitorReadsAndPrintsTheSameKeys) {
   MapExchangeOptions o;
   o.digest_max_interval_s = 20.0;
-  o.disagreement_reply = "none";
+  o.disagreement_reply = "ties";
   const std::string text = printMapExchangeOptions(o);
   MapExchangeOptions back;
   ASSERT_TRUE(readMapExchangeOptions(YAML::Load(text), "test", &back).isOk()) << text;
   EXPECT_EQ(back.digest_max_interval_s, 20.0);
-  EXPECT_EQ(back.disagreement_reply, "none");
+  EXPECT_EQ(back.disagreement_reply, "ties");
+  EXPECT_EQ(MapExchangeOptions().disagreement_reply, "none");
   MapExchangeOptions wrong;
   wrong.disagreement_reply = "sometimes";
   EXPECT_FALSE(wrong.validate().isOk());
@@ -559,7 +560,8 @@ TEST(MapExchangeTest, ARestartWhoseFirstMessagesWereLostIsStillNoticed) {
 
 // Two robots observed a block at the same moment (equal 8-bit time values) but only one saw it
 // gone. The join keeps the larger log-odds on a tie, so the robot that still has the block keeps
-// it; unless it answers, the other never learns it lost the tie and the maps differ for good.
+// it; unless it answers (disagreement_reply "ties" or "all"; the default "none" does not), the
+// other learns it lost the tie only when that tile is sent again, and until then the maps differ.
 TEST(MapExchangeTest, ARobotThatWinsTheJoinAnswersSoTiesConverge) {
   const core::CellWindow block{320, 240, 360, 260};  // the block at x 16-18 m, y 12-13 m
   for (const char* reply : {"ties", "all", "none"}) {
