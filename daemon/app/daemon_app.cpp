@@ -262,7 +262,7 @@ core::Status Daemon::shutDown() {
   const bool tracking = mapper_->estimate().state == core::TrackingState::kTracking;
   if (snapshots_ != nullptr) {
     const core::Status s =
-        snapshots_->writeNow(*mapper_, devices_->clock->now(), loop_->lastOdometryPose(), tracking);
+        snapshots_->writeNow(*mapper_, devices_->clock->now(), loop_->scanOdometryPose(), tracking);
     if (s.isOk()) {
       logLine(id, "final snapshot written (sequence " +
                       std::to_string(snapshots_->stats().last_sequence) + ")");

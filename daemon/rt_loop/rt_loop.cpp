@@ -190,6 +190,7 @@ void RtLoop::drainOdometry(core::TimestampUs now_us) {
   for (int i = 0; i < 64; ++i) {
     if (!parts_.base->next(&odometry_, 0).isOk()) break;
     ++counters_.odometry;
+    previous_odometry_ = last_odometry_;
     last_odometry_ = odometry_;
     last_odometry_us_ = now_us;
     if (!initialized_) {
@@ -219,6 +220,17 @@ void RtLoop::drainOdometry(core::TimestampUs now_us) {
     base_fault_ = false;
     if (parts_.log) parts_.log->post("base back: odometry flows again");
   }
+}
+
+core::Pose2 RtLoop::odometryAt(core::TimestampUs stamp_us) const {
+  // As DeltaMapper does: linear inter-/extrapolation on the motion between the last two
+  // samples, so the pose estimate of a scan and this odometry pose belong together.
+  const core::TimestampUs span = last_odometry_.stamp_us - previous_odometry_.stamp_us;
+  if (span <= 0) return last_odometry_.pose;
+  const double f =
+      static_cast<double>(stamp_us - previous_odometry_.stamp_us) / static_cast<double>(span);
+  const core::Pose2 delta = previous_odometry_.pose.between(last_odometry_.pose);
+  return previous_odometry_.pose.compose({delta.x_m * f, delta.y_m * f, delta.theta_rad * f});
 }
 
 void RtLoop::ensureStopped(const char* why) {
@@ -302,6 +314,7 @@ void RtLoop::onScan(core::TimestampUs now_us) {
   ++counters_.scans;
   have_scan_ = true;
   parts_.mapper->onScan(scan_);
+  scan_odometry_pose_ = odometryAt(scan_.stamp_us);
   policy_.onScan(scan_);
   const std::int64_t delivery_us = now_us - scan_.stamp_us;
   if (delivery_us < min_delivery_us_ || ++scans_since_min_delivery_ > 3000) {
@@ -499,7 +512,7 @@ void RtLoop::maybeSnapshot(core::TimestampUs now_us) {
   if (last_snapshot_us_ < 0) last_snapshot_us_ = now_us;  // the first one a period after start
   if (static_cast<double>(now_us - last_snapshot_us_) < options_.snapshot_period_s * 1e6) return;
   const bool tracking = parts_.mapper->estimate().state == core::TrackingState::kTracking;
-  if (parts_.snapshots->capture(*parts_.mapper, now_us, last_odometry_.pose, tracking)) {
+  if (parts_.snapshots->capture(*parts_.mapper, now_us, scan_odometry_pose_, tracking)) {
     ++counters_.snapshots_captured;
     last_snapshot_us_ = now_us;
   } else {

@@ -130,7 +130,9 @@ class RtLoop {
   bool baseFault() const { return base_fault_; }
   const RtLoopCounters& counters() const { return counters_; }
   const LastJob& lastJob() const { return last_job_; }
-  const core::Pose2& lastOdometryPose() const { return last_odometry_.pose; }
+  // The odometry pose at the time of the last processed scan (whose pose estimate the mapper
+  // holds): the pair a snapshot stores.
+  const core::Pose2& scanOdometryPose() const { return scan_odometry_pose_; }
   bool driving() const { return driving_; }
   const StatusReporter& status() const { return status_; }
 
@@ -142,6 +144,7 @@ class RtLoop {
   void onLaserMissing(const core::Status& status, core::TimestampUs now_us);
   void commandBase();
   void ensureStopped(const char* why);
+  core::Pose2 odometryAt(core::TimestampUs stamp_us) const;
   void serviceJobs(core::TimestampUs now_us);
   void recordJob(const core::LocalDeltaMappingJob& job, std::uint64_t accepted_before,
                  core::TimestampUs now_us, std::int64_t run_us);
@@ -162,6 +165,8 @@ class RtLoop {
   core::Scan scan_;
   core::Odometry odometry_;
   core::Odometry last_odometry_;
+  core::Odometry previous_odometry_;
+  core::Pose2 scan_odometry_pose_;
   bool initialized_ = false;
   bool have_scan_ = false;
   bool laser_fault_ = false;

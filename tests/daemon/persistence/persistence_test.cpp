@@ -204,7 +204,9 @@ TEST(SnapshotStoreTest, KillNineAtAnyMomentNeverLeavesAnUnreadableSnapshot) {
         if (!(*store)->write(seq, bytes.data(), bytes.size()).isOk()) _exit(4);
       }
     }
-    usleep(static_cast<useconds_t>(2000 + rng() % 60000));
+    // A snapshot takes ~7 ms to write here (~100 ms under TSan): kills land before, inside and
+    // between writes.
+    usleep(static_cast<useconds_t>(2000 + rng() % 300000));
     ASSERT_EQ(kill(child, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
