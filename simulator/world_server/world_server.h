@@ -15,6 +15,7 @@
 #include "core/types/status.h"
 #include "deltamap/laser_scan_t.hpp"
 #include "deltamap/odometry_t.hpp"
+#include "deltamap/pose_t.hpp"
 #include "deltamap/sim_clock_t.hpp"
 #include "deltamap/velocity_command_t.hpp"
 #include "hal/interfaces/clock.h"
@@ -24,8 +25,18 @@
 #include "simulator/devices/lms200_emulator.h"
 #include "simulator/devices/p2os_emulator.h"
 #include "simulator/world_server/team_world.h"
+#include "simulator/world_server/truth_tiles.h"
 
 namespace deltamap::sim {
+
+// Serial mode: robot `robot`'s laser cable pulled from start_s to end_s (simulated = wall
+// seconds): its LMS200 emulator and pty close, and at end_s a new one (a fresh pty, the laser
+// as after power-up) appears behind the same <serial_dir>/<robot>-laser link.
+struct LaserOutage {
+  std::string robot;
+  double start_s = 0.0;
+  double end_s = 0.0;
+};
 
 // How the world server runs and serves the team (the scenario says what is simulated).
 struct WorldServerOptions {
@@ -36,8 +47,14 @@ struct WorldServerOptions {
   double clock_period_s = 0.01;  // simulated time between sim_clock_t messages
   bool serial = false;           // serve LMS200 / P2OS emulators on ptys instead of LCM
   std::string serial_dir;        // serial mode: symlinks <dir>/<robot>-laser, <dir>/<robot>-base
-  std::string out_dir;           // ground-truth outputs (empty: none)
-  bool progress = false;         // progress line on stderr
+  std::vector<LaserOutage> laser_outages;  // serial mode: pulled laser cables
+  std::string out_dir;                     // ground-truth outputs (empty: none)
+  // LCM mode: publish the simulator-only truth channels (truth_channels.h) for monitors.
+  bool publish_truth = true;
+  double truth_refresh_period_s = 5.0;  // simulated seconds between whole-truth tile refreshes
+  bool progress = false;                // progress line on stderr
+  // Wall seconds between progress lines; 0: 0.5 s on a terminal (one line, redrawn), else 10 s.
+  double progress_period_s = 0.0;
   // Wall-clock lag beyond which the pacer stops trying to catch up (the time is counted as
   // slipped and the achieved real-time multiple reports it).
   double max_lag_s = 0.25;
@@ -61,7 +78,12 @@ struct WorldServerStats {
   std::uint64_t scans_published = 0;     // serial mode: scans handed to the LMS200 emulators
   std::uint64_t odometry_published = 0;  // serial mode: SIPs the P2OS emulators sent
   std::uint64_t clock_published = 0;
+  std::uint64_t truth_poses_published = 0;  // <prefix>_R<id>_TRUTH
+  std::uint64_t truth_tile_batches = 0;     // <prefix>_TRUTH_TILES
+  std::uint64_t truth_tile_bytes = 0;       // their encoded bytes
   std::uint64_t publish_errors = 0;
+  std::uint64_t laser_unplugs = 0;  // serial mode: laser outages begun
+  std::uint64_t laser_replugs = 0;  // ... and ended
   int changes = 0;
 };
 
@@ -109,7 +131,10 @@ class WorldRangeSource final : public Lms200RangeSource {
 // robot's HAL either over LCM (laser_scan_t, odometry_t stamped on the robot's simulated clock,
 // velocity_command_t in with a simulated-time watchdog, sim_clock_t for LcmClock) or, in serial
 // mode, through byte-exact LMS200 / P2OS emulators on ptys, so unchanged daemons run against
-// it. run() paces simulated time at `speed` times wall time; stepOnce() is the lockstep step.
+// it. In LCM mode it also publishes the ground truth a monitor scores the team against
+// (truth_channels.h): each robot's true pose per scan, and the true map as tiles (the changed
+// ones at each forklift change, all of them every truth refresh period). run() paces simulated
+// time at `speed` times wall time; stepOnce() is the lockstep step.
 class WorldServer {
  public:
   // lcm is required for LCM mode (it must outlive the server; its handle loop is the caller's,
@@ -127,9 +152,10 @@ class WorldServer {
   core::Status run(const std::atomic<bool>* stop);
   // One physics step without pacing: commands in, physics, forklift, clock, odometry, scans out.
   void stepOnce();
-  // Writes the ground-truth outputs into out_dir (no-op when empty): world_truth.yaml/.pgm (now),
-  // world_initial.yaml/.pgm, changes.csv (the forklift's log); the per-robot
-  // robot_<name>_truth.csv rows are written while running.
+  // Writes the ground-truth outputs into out_dir (no-op when empty): world_truth.yaml/.pgm (now)
+  // and changes.csv (the forklift's log). world_initial.yaml/.pgm (the world at t = 0, the
+  // robots' prior map) is written by create(), and the per-robot robot_<name>_truth.csv rows
+  // while running.
   core::Status writeOutputs();
 
   int robotCount() const { return team_->robotCount(); }
@@ -152,6 +178,8 @@ class WorldServer {
   WorldServer(const WorldServerOptions& options, std::unique_ptr<TeamWorld> team, ::lcm::LCM* lcm);
   core::Status setUp();
   core::Status startSerial();
+  core::Status plugLaser(Robot* r);
+  void applyLaserOutages();
   core::Status openOutputs();
   void applyCommands();
   void publishClock(float real_time_factor);
@@ -165,6 +193,10 @@ class WorldServer {
   ::lcm::LCM* lcm_;
   std::vector<std::unique_ptr<Robot>> robots_;
   std::unique_ptr<hal::RawPublisher> clock_publisher_;
+  std::unique_ptr<TruthTilePublisher> truth_tiles_;  // null unless LCM mode and publish_truth
+  std::int64_t truth_refresh_every_ = 1;
+  std::uint64_t truth_errors_seen_ = 0;
+  std::vector<int> outage_robot_;  // laser_outages[k]'s robot index
   deltamap::sim_clock_t clock_message_{};
   core::Scan scan_;
   std::int64_t clock_every_ = 1;
