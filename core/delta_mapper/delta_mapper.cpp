@@ -229,7 +229,7 @@ Status DeltaMapper::applyJob(const LocalDeltaMappingJob& job) {
   return Status::ok();
 }
 
-Status DeltaMapper::onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome) {
+Status DeltaMapper::onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome, bool mark_dirty) {
   PeerTileOutcome local;
   PeerTileOutcome* out = outcome != nullptr ? outcome : &local;
   *out = PeerTileOutcome();
@@ -257,7 +257,7 @@ Status DeltaMapper::onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome) {
   ++counters_.peer_tiles_merged;
   if (out->state_changes > 0) {
     refreshAfterMapChange(changed);
-    dirty_tiles_.markWindow(changed);
+    if (mark_dirty) dirty_tiles_.markWindow(changed);
   }
   return Status::ok();
 }

@@ -112,11 +112,12 @@ class DeltaMapper {
   // One laser scan: predict, correct, update the time-map, run Δ-awareness, store. No allocation.
   ScanOutcome onScan(const Scan& scan);
   // A peer's tile (paper §3.1 mergeMap): cell-wise, keep the peer's cell where T' > T. Cells
-  // whose tri-state changed refresh the likelihood field and mark their tiles dirty (a new
-  // version, to forward); changes of time values or log-odds alone do not (two robots would
-  // otherwise send each other the same tile forever). The window may be any size inside the
-  // map. Allocates nothing. Does nothing when accept_peer_maps is off.
-  Status onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome = nullptr);
+  // whose tri-state changed refresh the likelihood field and, with mark_dirty, mark their tiles
+  // dirty (a new version, to forward); changes of time values or log-odds alone do not (two
+  // robots would otherwise send each other the same tile forever). The window may be any size
+  // inside the map. Allocates nothing. Does nothing when accept_peer_maps is off.
+  Status onPeerTile(const PeerTile& tile, PeerTileOutcome* outcome = nullptr,
+                    bool mark_dirty = true);
 
   DeltaMapperPhase phase() const { return phase_; }
   // Moves the stored episode and a snapshot of the map into `job` (allocated once by

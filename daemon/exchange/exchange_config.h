@@ -29,6 +29,7 @@ void visitMapExchangeOptions(V& v, MapExchangeOptions* o) {
   v.value("resend_burst_tiles", &o->resend_burst_tiles, 1, 100000);
   v.value("min_request_gap_s", &o->min_request_gap_s, 0.0, 3600.0);
   v.value("disagreement_reply", &o->disagreement_reply);  // none, ties or all
+  v.value("forward_peer_changes", &o->forward_peer_changes);
   v.value("restart_seq_gap", &o->restart_seq_gap, 1, 1000000);
 }
 

@@ -365,7 +365,9 @@ class MapExchange::Impl {
     pt.log_odds = rx_log_odds_.data();
     pt.time_quantized = rx_times_.data();
     core::PeerTileOutcome outcome;
-    if (!mapper->onPeerTile(pt, &outcome).isOk()) return refuse(RefuseReason::kMergeFailed);
+    if (!mapper->onPeerTile(pt, &outcome, options_.forward_peer_changes).isOk()) {
+      return refuse(RefuseReason::kMergeFailed);
+    }
     ++counters_.tiles_received;
     if (outcome.state_changes > 0) {
       ++counters_.tiles_changed_map;

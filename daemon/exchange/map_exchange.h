@@ -66,6 +66,15 @@ struct MapExchangeOptions {
   // all equalled ties on seeds 1-2. Config key disagreement_reply: "none", "ties" or "all".
   enum class DisagreementReply { kNone, kTies, kAll };
   std::string disagreement_reply = "none";
+  // Forward what a peer merge changed (its tiles get a new version of ours and go out, as the
+  // issue asks): a change reaches robots that missed the originator's message at once, through
+  // any team mate. Off: only the originator sends and advertises a change (anti-entropy still
+  // repairs losses, through its digests). Tuning set (demo.yaml seeds 1-5, 1800 s, 3 robots,
+  // no loss): with forwards 654 of 692 changes mapped within 60 s (strict 610), without 658
+  // (strict 615, the same as the earlier protocol, which had no forwards); bytes +3.9 %. A
+  // forward carries the forwarder's whole tile, including cells its rays refreshed while its
+  // map still shows the old state, which then win the join at the others.
+  bool forward_peer_changes = true;
   // A seq more than this below the last one accepted from a sender on a channel is taken as a
   // restart whose first messages were lost (seq 0 is always a restart); closer ones are
   // reordered or replayed messages, refused. A restarted robot whose first messages were lost

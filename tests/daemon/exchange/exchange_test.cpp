@@ -558,6 +558,30 @@ TEST(MapExchangeTest, ARestartWhoseFirstMessagesWereLostIsStillNoticed) {
   EXPECT_GE(team.robot(0).exchange->counters().peer_restarts, 1u);
 }
 
+// Without forwards only the originator sends (and advertises) a change: the others merge it
+// but neither dispatch it nor give their tiles a new version; lost copies come back through the
+// originator's digests.
+TEST(MapExchangeTest, WithoutForwardsOnlyTheOriginatorSendsAChange) {
+  for (double loss : {0.0, 0.5}) {
+    Team team(loss, 47);
+    MapExchangeOptions o;
+    o.forward_peer_changes = false;
+    for (int i = 0; i < 3; ++i) team.add(makeRobot(i, team.now(), o));
+    Robot& a = team.robot(0);
+    ASSERT_GT(changeMap(&a, kChange, true), 0);
+    a.exchange->afterMapChange(a.mapper.get(), team.now());
+    ASSERT_TRUE(team.runUntilConverged(120.0)) << "loss " << loss;
+    for (std::size_t i = 1; i < team.size(); ++i) {
+      const Robot& r = team.robot(i);
+      EXPECT_EQ(r.exchange->counters().tiles_dispatched, 0u);
+      EXPECT_GT(r.exchange->counters().cells_changed, 0u);
+      for (int t = 0; t < r.mapper->dirtyTiles().tileCount(); ++t) {
+        EXPECT_EQ(r.mapper->dirtyTiles().version(t), 0u);
+      }
+    }
+  }
+}
+
 // Two robots observed a block at the same moment (equal 8-bit time values) but only one saw it
 // gone. The join keeps the larger log-odds on a tie, so the robot that still has the block keeps
 // it; unless it answers (disagreement_reply "ties" or "all"; the default "none" does not), the
