@@ -1,5 +1,6 @@
 #include "daemon/rt_loop/delta_mapping_worker.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -57,6 +58,10 @@ void DeltaMappingWorker::run() {
       const auto us = std::chrono::duration_cast<std::chrono::microseconds>(
                           std::chrono::steady_clock::now() - t0)
                           .count();
+      // The job's scratch (Ceres problem, Δ-map rendering) is freed by now: hand the free pages
+      // back (glibc keeps them in the arena otherwise, and episodes of different sizes made
+      // the daemon's RSS wander by a few MB over hours). Off the real-time path.
+      malloc_trim(0);
       lock.lock();
       ++stats_.jobs_run;
       stats_.last_run_us = us;

@@ -23,7 +23,8 @@ struct WorkerStats {
 // processing scans, and applies the result (DeltaMapper::applyJob) once finished(). Hand-over
 // is an atomic state (idle → queued → running → done → idle): the loop never waits for the
 // worker, so a slow job never delays a scan. The worker runs at a lower scheduling priority
-// (nice +10) than the loop.
+// (nice +10) than the loop and returns the freed heap to the system after each job
+// (malloc_trim), so long runs keep a flat RSS.
 class DeltaMappingWorker {
  public:
   // Runs a job; by default job->run(). Tests wrap it (a slow job, a job that blocks).

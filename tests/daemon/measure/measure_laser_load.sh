@@ -50,7 +50,10 @@ for variant in "1.0 181 75 0.013333" "0.5 361 37.5 0.026667"; do
   dev="$out/dev-$tag"
   world_out="$out/world-$tag"
   rm -rf "$dev" "$world_out"
+  # The robots' prior map M0 (world_initial.yaml) of this scenario and seed: a 0.5 s run.
   "$build/bin/deltamap-world" "$out/scenario.yaml" --serial --serial-dir "$dev" --out "$world_out" \
+    --duration 0.5 --quiet > "$out/world-$tag-m0.log" 2>&1
+  "$build/bin/deltamap-world" "$out/scenario.yaml" --serial --serial-dir "$dev" \
     --quiet > "$out/world-$tag.log" 2>&1 &
   world=$!
   for _ in $(seq 100); do
@@ -74,6 +77,7 @@ YAML
   daemon=$!
   for _ in $(seq 600); do
     grep -q "initialised at" "$out/deltamapd-$tag.log" && break
+    kill -0 $daemon 2>/dev/null || { echo "deltamapd stopped:"; cat "$out/deltamapd-$tag.log"; kill $world; exit 1; }
     sleep 0.1
   done
   echo "== $tag at $hz Hz: warm-up 15 s, then $seconds s measured"

@@ -31,19 +31,21 @@ url='udpm://239.255.76.67:7667?ttl=0'
 sed -e "s#layout: layouts/fig4.yaml#layout: $repo/config/layouts/fig4.yaml#" \
     -e "s#duration_s: 7200#duration_s: $duration#" "$repo/config/single-robot.yaml" \
     > "$out/scenario.yaml"
-rm -rf "$out/world" "$out/r1"
+rm -rf "$out/world" "$out/m0" "$out/r1"
+# The robot's prior map M0 (world_initial.yaml) of this scenario and seed: a 1 s run.
+"$build/bin/deltamap-world" "$out/scenario.yaml" --speed 50 --lcm-url "$url" --duration 1 \
+  --out "$out/m0" --quiet > "$out/world-m0.log" 2>&1
 "$build/bin/deltamap-world" "$out/scenario.yaml" --speed "$speed" --lcm-url "$url" \
   --out "$out/world" > "$out/world.log" 2>&1 &
 world=$!
-for _ in $(seq 100); do [[ -e "$out/world/world_initial.yaml" ]] && break; sleep 0.1; done
-"$build/bin/deltamapd" "$repo/config/deltamapd/sim-r1.yaml" --map "$out/world/world_initial.yaml" \
+"$build/bin/deltamapd" "$repo/config/deltamapd/sim-r1.yaml" --map "$out/m0/world_initial.yaml" \
   --lcm-url "$url" --snapshot-dir "$out/r1/snapshots" --output-dir "$out/r1" \
   --set persistence.snapshot_period_s=600 --set loop.max_scan_age_ms=2000 \
   --set loop.watchdog_deadline_ms=5000 > "$out/deltamapd.log" 2>&1 &
 daemon=$!
 sim_seconds() {  # the world server's latest progress line: "world sim H:MM:SS / ..."
-  grep -o "world sim [0-9:]*" "$out/world.log" | tail -n 1 | awk '{split($3, t, ":");
-    if (length(t) == 3) print t[1] * 3600 + t[2] * 60 + t[3]; else print 0}'
+  { grep -o "world sim [0-9:]*" "$out/world.log" || true; } | tail -n 1 | awk '{split($3, t, ":");
+    if (length(t) == 3) print t[1] * 3600 + t[2] * 60 + t[3]; else print 0} END {if (NR == 0) print 0}'
 }
 echo "wall_s,sim_s,rss_kb" > "$out/rss.csv"
 start=$(date +%s)
