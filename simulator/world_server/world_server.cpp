@@ -493,9 +493,9 @@ void WorldServer::publishClock(float real_time_factor) {
   clock_message_.real_time_factor = real_time_factor;
   clock_message_.paused = false;
   if (clock_publisher_->publish(clock_message_).isOk()) {
-    ++stats_.clock_published;
+    ++step_counts_.clock;
   } else {
-    ++stats_.publish_errors;
+    ++step_counts_.errors;
   }
 }
 
@@ -513,7 +513,7 @@ void WorldServer::serveRobot(int i) {
     if (team_->laserDue(i)) {
       team_->simulateScan(i, &scan_);
       r.ranges->update(scan_);
-      ++stats_.scans_published;
+      ++step_counts_.scans;
     }
     return;
   }
@@ -526,9 +526,9 @@ void WorldServer::serveRobot(int i) {
     hal::odometryToMessage(odometry, status, &r.odometry_message);
     r.odometry_message.header.seq = r.odometry_publisher->nextSeq();
     if (r.odometry_publisher->publish(r.odometry_message).isOk()) {
-      ++stats_.odometry_published;
+      ++step_counts_.odometry;
     } else {
-      ++stats_.publish_errors;
+      ++step_counts_.errors;
     }
   }
   if (team_->laserDue(i)) {
@@ -536,9 +536,9 @@ void WorldServer::serveRobot(int i) {
     hal::scanToMessage(scan_, &r.scan_message);
     r.scan_message.header.seq = r.scan_publisher->nextSeq();
     if (r.scan_publisher->publish(r.scan_message).isOk()) {
-      ++stats_.scans_published;
+      ++step_counts_.scans;
     } else {
-      ++stats_.publish_errors;
+      ++step_counts_.errors;
     }
     if (r.truth_publisher != nullptr) {
       // The pose the scan was simulated from, with the scan's stamp (the robot's clock).
@@ -549,9 +549,9 @@ void WorldServer::serveRobot(int i) {
       r.truth_message.y_m = gt.y_m;
       r.truth_message.theta_rad = core::normalizeAngle(gt.theta_rad);
       if (r.truth_publisher->publish(r.truth_message).isOk()) {
-        ++stats_.truth_poses_published;
+        ++step_counts_.truth;
       } else {
-        ++stats_.publish_errors;
+        ++step_counts_.errors;
       }
     }
   }
@@ -594,6 +594,12 @@ void WorldServer::stepOnce() {
   std::lock_guard<std::mutex> lock(poses_mutex_);
   for (int i = 0; i < robotCount(); ++i) poses_[i] = team_->robot(i).drive->state().pose;
   ++stats_.steps;
+  stats_.clock_published += step_counts_.clock;
+  stats_.scans_published += step_counts_.scans;
+  stats_.odometry_published += step_counts_.odometry;
+  stats_.truth_poses_published += step_counts_.truth;
+  stats_.publish_errors += step_counts_.errors;
+  step_counts_ = StepCounts{};
   stats_.truth_tile_batches += truth_batches;
   if (truth_tiles_ != nullptr) stats_.truth_tile_bytes = truth_tiles_->bytes();
   stats_.publish_errors += truth_errors;

@@ -206,7 +206,12 @@ class WorldServer {
   std::atomic<core::TimestampUs> sim_us_{0};
   mutable std::mutex poses_mutex_;
   std::vector<core::Pose2> poses_;  // guarded by poses_mutex_
-  WorldServerStats stats_;          // stepping thread; copied under poses_mutex_ by stats()
+  WorldServerStats stats_;          // guarded by poses_mutex_ (written by the stepping thread)
+  // What one step published, counted without a lock by the stepping thread and folded into
+  // stats_ under poses_mutex_ at the end of the step.
+  struct StepCounts {
+    std::uint64_t clock = 0, scans = 0, odometry = 0, truth = 0, errors = 0;
+  } step_counts_;
   hal::SteadyClock wall_;           // pacing, progress and the serial emulators only
   core::TimestampUs wall_start_us_ = 0;
   core::TimestampUs last_progress_us_ = 0;
