@@ -212,7 +212,7 @@ class WorldServer {
   struct StepCounts {
     std::uint64_t clock = 0, scans = 0, odometry = 0, truth = 0, errors = 0;
   } step_counts_;
-  hal::SteadyClock wall_;           // pacing, progress and the serial emulators only
+  hal::SteadyClock wall_;  // pacing, progress and the serial emulators only
   core::TimestampUs wall_start_us_ = 0;
   core::TimestampUs last_progress_us_ = 0;
   bool tty_ = false;
