@@ -288,10 +288,11 @@ void RtLoop::commandBase() {
   }
   const hal::BaseStatus base = parts_.base->status();
   const bool stalled = base.left_stall || base.right_stall;
-  if (stalled && !was_stalled_) {
-    policy_.onStall();
-    ++counters_.stalls;
-  }
+  // Every cycle of a stall re-arms the escape (as deltamap-sim does): a stall that outlasts one
+  // escape (wedged against something the laser cannot see) keeps the base escaping instead of
+  // wandering back into it. Counted once per stall.
+  if (stalled) policy_.onStall();
+  if (stalled && !was_stalled_) ++counters_.stalls;
   was_stalled_ = stalled;
   double v = 0.0, w = 0.0;
   policy_.command(&v, &w);

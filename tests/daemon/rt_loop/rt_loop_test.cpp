@@ -220,6 +220,36 @@ TEST(RtLoopTest, DrivesTheWanderPolicyAndStopsTheBaseWhenTrackingIsLost) {
   EXPECT_EQ(rig.loop_->counters().stops_lost, 1u);
 }
 
+TEST(RtLoopTest, AStallThatLastsKeepsTheEscapeGoingUntilTheBaseIsFree) {
+  LoopRig rig(FakeWorldOptions{});
+  rig.build();
+  rig.cycles(100);  // 10 s
+  ASSERT_TRUE(rig.loop_->driving());
+  ASSERT_EQ(rig.loop_->mode(), kModeMonitoring);
+  const double turn_w = rig.options_.motion.wander.turn_w_radps;
+  rig.world_.jamBase(true);
+  rig.cycles(20);  // 2 s: longer than one escape (1 s)
+  // Still jammed: every command is an escape (back off or creep at 0.15 m/s while turning), not
+  // the wander pushing on into whatever holds the base.
+  int escapes = 0, others = 0;
+  for (int i = 0; i < 30; ++i) {
+    rig.cycles(1);
+    double v = 0, w = 0;
+    rig.world_.lastCommand(&v, &w);
+    if (std::abs(std::abs(v) - 0.15) < 1e-9 && std::abs(std::abs(w) - turn_w) < 1e-9) {
+      ++escapes;
+    } else {
+      ++others;
+    }
+  }
+  EXPECT_EQ(others, 0) << escapes << " escape commands";
+  const double travelled = rig.world_.travelled();
+  rig.world_.jamBase(false);
+  rig.cycles(50);
+  EXPECT_GT(rig.world_.travelled(), travelled + 0.5);
+  EXPECT_EQ(rig.loop_->counters().stalls, 1u);  // one stall, however long
+}
+
 TEST(RtLoopTest, PulledLaserCableStopsTheBaseReportsFaultAndResumes) {
   LoopRig rig(FakeWorldOptions{});
   rig.build();

@@ -119,6 +119,9 @@ class FakeWorld final : public hal::Clock {
   void muteLaser(bool mute) { mute_.store(mute); }
   // Stops odometry (a base whose link is down).
   void muteBase(bool mute) { base_mute_.store(mute); }
+  // Jams the base (wedged against something the laser cannot see): it reports a stall and does
+  // not translate, whatever it is told; it can still turn.
+  void jamBase(bool jammed) { jammed_.store(jammed); }
   // Moves the robot without odometry noticing (kidnapping).
   void teleport(const core::Pose2& pose) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -199,7 +202,7 @@ class FakeWorld final : public hal::Clock {
     const double probe = v >= 0 ? 0.3 : -0.3;
     double px, py;
     next.transformPoint(probe, 0.0, &px, &py);
-    stalled_ = hall_->occupiedAt(px, py);
+    stalled_ = jammed_.load() || hall_->occupiedAt(px, py);
     if (!stalled_) {
       travelled_m_ += std::abs(v * dt);
       truth_ = next;
@@ -273,6 +276,7 @@ class FakeWorld final : public hal::Clock {
   double v_ = 0.0, w_ = 0.0;
   double direction_ = 1.0;
   bool stalled_ = false;
+  std::atomic<bool> jammed_{false};
   double travelled_m_ = 0.0;
   std::uint64_t scans_ = 0;
   std::mt19937 rng_;
