@@ -11,6 +11,13 @@
 namespace deltamap::core {
 namespace {
 
+// Reserves n elements and writes them once (then empties the vector, keeping its capacity).
+template <typename T>
+void reserveTouched(std::vector<T>* v, std::size_t n) {
+  v->resize(n);
+  v->clear();
+}
+
 // Cells of margin around the Δ-map's observed window: the aligner needs some static
 // structure beyond the changed cells.
 constexpr int kCropMarginCells = 4;
@@ -129,20 +136,24 @@ LocalDeltaMappingJob::LocalDeltaMappingJob(const GridGeometry& geometry,
       graph_(withLaser(options.graph, T_robot_laser, capacity)),
       renderer_(geometry, options.renderer),
       aligner_(options.aligner) {
-  tracked_.reserve(static_cast<std::size_t>(capacity));
-  support_.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  recency_.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  removal_.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  scratch_.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  dist_free_.reserve(static_cast<std::size_t>(geometry.cellCount()));
-  dist_occupied_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  // Every per-cell buffer is reserved for the whole map and written once here, so its pages
+  // are resident from the start: a job over a larger window than any before touches no new
+  // memory, and a daemon's RSS does not step up hours into a run when such an episode comes.
+  const auto cells = static_cast<std::size_t>(geometry.cellCount());
+  reserveTouched(&tracked_, static_cast<std::size_t>(capacity));
+  reserveTouched(&aligned_, static_cast<std::size_t>(capacity));
+  reserveTouched(&support_, cells);
+  reserveTouched(&recency_, cells);
+  reserveTouched(&removal_, cells);
+  reserveTouched(&scratch_, cells);
+  reserveTouched(&dist_free_, cells);
+  reserveTouched(&dist_occupied_, cells);
+  reserveTouched(&delta_.cells, cells);
   verdicts_.resize(static_cast<std::size_t>(capacity) * kMaxBeams);
-  aligned_.reserve(static_cast<std::size_t>(capacity));
   snapshot_tri_.geometry = geometry;
-  snapshot_tri_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
+  snapshot_tri_.cells.resize(cells);
   delta_full_.geometry = geometry;
-  delta_full_.cells.resize(static_cast<std::size_t>(geometry.cellCount()));
-  delta_.cells.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  delta_full_.cells.resize(cells);
 }
 
 Status LocalDeltaMappingJob::load(const ScanStore& store, const OccupancyGrid& map) {

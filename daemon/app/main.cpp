@@ -2,6 +2,7 @@
 // configuration says which robot it is, where its devices are (serial LMS200 + P2OS, or the
 // simulator's world server over LCM), which prior map it starts from and how it maps.
 
+#include <malloc.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -36,6 +37,12 @@ constexpr const char* kDescription =
 
 int main(int argc, char** argv) {
   using namespace deltamap;
+  // Large blocks (the Δ-mapping job's grids and scan graphs, a few hundred kB to MB, of a
+  // different size every episode) come from mmap and go back to the system when freed. glibc
+  // would otherwise raise its mmap threshold after the first such free and serve later ones
+  // from the heap, which fragments: over 10 simulated hours RSS crept by about 1.5 MB. The
+  // real-time loop allocates nothing after start-up, so this costs it nothing.
+  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   CLI::App app{kDescription, "deltamapd"};
   std::string config_path;
   std::vector<std::string> sets;

@@ -47,13 +47,14 @@ sim_seconds() {  # the world server's latest progress line: "world sim H:MM:SS /
   { grep -o "world sim [0-9:]*" "$out/world.log" || true; } | tail -n 1 | awk '{split($3, t, ":");
     if (length(t) == 3) print t[1] * 3600 + t[2] * 60 + t[3]; else print 0} END {if (NR == 0) print 0}'
 }
-echo "wall_s,sim_s,rss_kb" > "$out/rss.csv"
+echo "wall_s,sim_s,rss_kb,rss_anon_kb" > "$out/rss.csv"
 start=$(date +%s)
 while kill -0 $world 2>/dev/null && kill -0 $daemon 2>/dev/null; do
   sleep 10
   rss=$(awk '/VmRSS/ {print $2}' "/proc/$daemon/status" 2>/dev/null || echo 0)
+  anon=$(awk '/RssAnon/ {print $2}' "/proc/$daemon/status" 2>/dev/null || echo 0)
   sim=$(sim_seconds)
-  echo "$(( $(date +%s) - start )),$sim,$rss" >> "$out/rss.csv"
+  echo "$(( $(date +%s) - start )),$sim,$rss,$anon" >> "$out/rss.csv"
   echo "   wall $(( $(date +%s) - start )) s, simulated ${sim:-?} s: RSS $rss kB"
 done
 peak=$(awk '/VmHWM/ {print $2}' "/proc/$daemon/status" 2>/dev/null || echo 0)
@@ -64,4 +65,19 @@ awk -F, 'NR > 1 && $2 >= 3600 && first == "" {first = $3; first_sim = $2}
          NR > 1 {last = $3; last_sim = $2}
          END {printf "RSS at %d s simulated: %d kB; at %d s: %d kB; growth %+d kB\n",
               first_sim, first, last_sim, last, last - first}' "$out/rss.csv"
+# One sample swings by a Δ-mapping job's working memory (about 1-2 MB): the growth that counts
+# is between the medians of whole simulated hours, the second (start-up over) and the last.
+python3 - "$out/rss.csv" <<'PY'
+import csv, statistics, sys
+rows = [(float(r["sim_s"]), int(r["rss_kb"]), int(r["rss_anon_kb"])) for r in csv.DictReader(open(sys.argv[1]))]
+hours = int(max(s for s, _, _ in rows) // 3600)
+def med(h, k):
+    w = [r[k] for r in rows if h * 3600 <= r[0] < (h + 1) * 3600]
+    return statistics.median(w) if w else float("nan")
+for h in range(hours):
+    print(f"hour {h + 1:2d}: median RSS {med(h, 1):8.0f} kB, anonymous {med(h, 2):8.0f} kB")
+if hours >= 2:
+    print(f"growth of the hourly median RSS, hour 2 -> hour {hours}: {med(hours - 1, 1) - med(1, 1):+.0f} kB "
+          f"(anonymous {med(hours - 1, 2) - med(1, 2):+.0f} kB)")
+PY
 echo "peak (VmHWM) $peak kB; $(tail -n 1 "$out/deltamapd.log")"
