@@ -5,9 +5,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
-
-#include "core/alignment/delta_map_renderer.h"
-#include "core/alignment/scan_graph_aligner.h"
+#include <sstream>
 
 namespace deltamap::tools {
 
@@ -65,26 +63,59 @@ std::vector<core::Pose2> replayOdometry(const ReplayLog& log, double translation
   return odometry;
 }
 
-TrajectoryError trajectoryError(const std::vector<core::Pose2>& estimate,
-                                const std::vector<core::Pose2>& reference) {
-  TrajectoryError e;
-  const std::size_t n = std::min(estimate.size(), reference.size());
-  if (n == 0) return e;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double d =
-        std::hypot(estimate[i].x_m - reference[i].x_m, estimate[i].y_m - reference[i].y_m);
-    e.mean_position_m += d / n;
-    e.max_position_m = std::max(e.max_position_m, d);
+core::Result<std::vector<TimedRelation>> loadRelations(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return core::Status(core::StatusCode::kIoError, path + ": cannot read relations");
+  std::vector<TimedRelation> out;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    std::istringstream fields(line);
+    std::string tag;
+    if (!(fields >> tag) || tag != "FIXED") continue;
+    TimedRelation r;
+    double z, roll, pitch;
+    if (!(fields >> r.t1_s >> r.t2_s >> r.relative.x_m >> r.relative.y_m >> z >> roll >> pitch >>
+          r.relative.theta_rad) ||
+        !std::isfinite(r.t1_s) || !std::isfinite(r.t2_s) || !r.relative.isFinite()) {
+      return core::invalidArgument(path + ":" + std::to_string(number) +
+                                   ": expected FIXED t1 t2 x y z roll pitch yaw");
+    }
+    out.push_back(r);
   }
-  if (n < 2) return e;
-  for (std::size_t i = 1; i < n; ++i) {
-    const core::Pose2 de = estimate[i - 1].between(estimate[i]);
-    const core::Pose2 dr = reference[i - 1].between(reference[i]);
-    const core::Pose2 err = dr.between(de);
-    e.mean_relative_translation_m += std::hypot(err.x_m, err.y_m) / (n - 1);
-    e.mean_relative_rotation_rad += std::abs(err.theta_rad) / (n - 1);
+  if (out.empty()) return core::invalidArgument(path + ": no FIXED relation");
+  return out;
+}
+
+std::vector<core::PoseRelation> relationsAtStamps(const std::vector<TimedRelation>& relations,
+                                                  const std::vector<double>& stamps_s,
+                                                  double max_gap_s, int* unmatched) {
+  std::vector<core::PoseRelation> out;
+  int missed = 0;
+  const auto nearest = [&](double t) {
+    const auto it = std::lower_bound(stamps_s.begin(), stamps_s.end(), t);
+    int best = -1;
+    double gap = max_gap_s;
+    for (auto c : {it, it == stamps_s.begin() ? it : it - 1}) {
+      if (c == stamps_s.end()) continue;
+      if (std::abs(*c - t) <= gap) {
+        gap = std::abs(*c - t);
+        best = static_cast<int>(c - stamps_s.begin());
+      }
+    }
+    return best;
+  };
+  for (const TimedRelation& r : relations) {
+    const int a = nearest(r.t1_s), b = nearest(r.t2_s);
+    if (a < 0 || b < 0 || a == b) {
+      ++missed;
+      continue;
+    }
+    out.push_back({a, b, r.relative});
   }
-  return e;
+  if (unmatched) *unmatched = missed;
+  return out;
 }
 
 core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Pose2>& odometry,
@@ -92,95 +123,28 @@ core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Po
   if (odometry.size() != log.lasers.size()) {
     return core::invalidArgument("buildMap: one odometry pose per laser record is needed");
   }
-  BuiltMap built;
-  // Graph nodes after a motion gate on odometry.
+  core::PoseGraphMapBuilderOptions builder_options = options.builder;
+  builder_options.T_robot_laser = options.T_robot_laser;
+  if (auto s = builder_options.validate(); !s.isOk()) return s;
+  core::PoseGraphMapBuilder builder(builder_options);
   for (std::size_t i = 0; i < log.lasers.size(); ++i) {
-    if (!built.node_records.empty()) {
-      const core::Pose2 d = odometry[built.node_records.back()].between(odometry[i]);
-      if (std::hypot(d.x_m, d.y_m) < options.min_travel_m &&
-          std::abs(d.theta_rad) < options.min_rotation_rad) {
-        continue;
-      }
-    }
-    built.node_records.push_back(static_cast<int>(i));
+    auto added = builder.addScan(odometry[i], log.lasers[i].scan);
+    if (!added.isOk()) return added.status();
   }
-  const int nodes = static_cast<int>(built.node_records.size());
-  if (nodes < 2) return core::invalidArgument("buildMap: the log has fewer than 2 poses apart");
-
-  core::ScanGraphAlignerOptions graph_options;
-  graph_options.capacity = nodes;
-  graph_options.T_robot_laser = options.T_robot_laser;
-  graph_options.fix_first_node = true;
-  graph_options.incremental = true;
-  // Sequential matches in the log disagree with its corrected poses by ~9 mrad per step, as
-  // much as perturbed odometry: weak sequential edges, strong loop closures (5×) instead.
-  graph_options.icp.information_scale = 0.02;
-  graph_options.loop_information_factor = 5.0;
-  graph_options.loop_candidates_per_node = 2;
-  graph_options.loop_final_passes = 2;
-  graph_options.loop_query_stride = 2;
-  graph_options.correlative.window_m = 1.3;
-  graph_options.correlative.window_rad = 0.25;
-  graph_options.correlative.angle_step_rad = 0.02;
-  graph_options.solver_max_iterations = 100;
-  if (auto s = graph_options.validate(); !s.isOk()) return s;
-  core::ScanGraphAligner graph(graph_options);
-  for (int k = 0; k < nodes; ++k) {
-    const int i = built.node_records[static_cast<std::size_t>(k)];
-    const core::Pose2& odom = odometry[static_cast<std::size_t>(i)];
-    if (auto s = graph.addScan(odom, odom, log.lasers[static_cast<std::size_t>(i)].scan);
-        !s.isOk()) {
-      return s;
-    }
+  if (auto s = builder.finish(); !s.isOk()) return s;
+  BuiltMap built;
+  for (int k = 0; k < builder.nodeCount(); ++k) {
+    built.node_records.push_back(builder.nodeInput(k));
+    built.node_poses.push_back(builder.nodePose(k));
+    built.odometry_poses.push_back(builder.nodeOdometry(k));
   }
-  if (auto s = graph.align(); !s.isOk()) return s;
-  built.icp_edges = graph.stats().icp_accepted;
-  for (int k = 0; k < nodes; ++k) {
-    built.node_poses.push_back(graph.alignedPose(k));
-    built.odometry_poses.push_back(odometry[static_cast<std::size_t>(built.node_records[k])]);
-  }
-
-  // Map extent: every endpoint within max_endpoint_range_m, plus a margin.
-  double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
-  for (int k = 0; k < nodes; ++k) {
-    const core::Pose2 laser =
-        built.node_poses[static_cast<std::size_t>(k)].compose(options.T_robot_laser);
-    const core::Scan& scan = log.lasers[static_cast<std::size_t>(built.node_records[k])].scan;
-    x0 = std::min(x0, laser.x_m);
-    x1 = std::max(x1, laser.x_m);
-    y0 = std::min(y0, laser.y_m);
-    y1 = std::max(y1, laser.y_m);
-    for (int b = 0; b < scan.beam_count; ++b) {
-      if (!scan.hasReturn(b) || scan.ranges_m[b] > options.max_endpoint_range_m) continue;
-      double px, py;
-      laser.transformPoint(scan.ranges_m[b] * std::cos(scan.angle(b)),
-                           scan.ranges_m[b] * std::sin(scan.angle(b)), &px, &py);
-      x0 = std::min(x0, px);
-      x1 = std::max(x1, px);
-      y0 = std::min(y0, py);
-      y1 = std::max(y1, py);
-    }
-  }
-  x0 -= options.margin_m;
-  y0 -= options.margin_m;
-  x1 += options.margin_m;
-  y1 += options.margin_m;
+  built.diagnostics = builder.diagnostics();
+  built.loop_closures = builder.loopClosures();
+  built.icp_edges = built.diagnostics.sequential_edges + built.diagnostics.loop_accepted;
   auto geometry =
-      core::GridGeometry::create({x0, y0, 0.0}, options.resolution_m,
-                                 static_cast<int>(std::ceil((x1 - x0) / options.resolution_m)),
-                                 static_cast<int>(std::ceil((y1 - y0) / options.resolution_m)));
+      builder.mapGeometry(options.resolution_m, options.max_endpoint_range_m, options.margin_m);
   if (!geometry.isOk()) return geometry.status();
-  core::DeltaMapRendererOptions render_options;
-  // No-return beams are not traced: in real logs they are open doors, glass and sky.
-  render_options.insertion.max_free_range_m = 0.0;
-  render_options.occupancy = core::OccupancyGridOptions();
-  core::DeltaMapRenderer renderer(*geometry, render_options);
-  renderer.render(graph);
-  renderer.deltaMap().toProbability(&built.map);
-  // Cells no ray observed stay unknown (-1).
-  for (std::int64_t i = 0; i < geometry->cellCount(); ++i) {
-    if (!renderer.observed(i)) built.map.cells[static_cast<std::size_t>(i)] = -1;
-  }
+  if (auto s = builder.renderMap(*geometry, &built.map); !s.isOk()) return s;
   return built;
 }
 

@@ -8,6 +8,8 @@
 
 #include "core/delta_mapper/delta_mapper.h"
 #include "core/grid/occupancy_grid.h"
+#include "core/slam/pose_graph_map_builder.h"
+#include "core/slam/trajectory_evaluation.h"
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
@@ -38,35 +40,43 @@ core::Pose2 logLaserMount(const ReplayLog& log);
 std::vector<core::Pose2> replayOdometry(const ReplayLog& log, double translation_noise_fraction,
                                         double rotation_noise_rad_per_m, std::uint64_t seed);
 
-// Trajectory error against a reference (both index-aligned): mean and max position error, and
-// the Kümmerle et al. relative error between consecutive poses (translation, rotation).
-struct TrajectoryError {
-  double mean_position_m = 0.0;
-  double max_position_m = 0.0;
-  double mean_relative_translation_m = 0.0;
-  double mean_relative_rotation_rad = 0.0;
+// Trajectory error against a reference: core's (RMS, mean, max, gauge-free RMS, relative).
+using core::TrajectoryError;
+using core::trajectoryError;
+
+// A relation of a benchmark file (Kümmerle et al. 2009, the Freiburg format: lines
+// "FIXED t1 t2 x y z roll pitch yaw"; other lines are skipped): the reference relative pose
+// from the robot at time t1 to the robot at time t2.
+struct TimedRelation {
+  double t1_s = 0.0, t2_s = 0.0;
+  core::Pose2 relative;
 };
-TrajectoryError trajectoryError(const std::vector<core::Pose2>& estimate,
-                                const std::vector<core::Pose2>& reference);
+core::Result<std::vector<TimedRelation>> loadRelations(const std::string& path);
+// The relations whose two times both lie within max_gap_s of a pose time (the nearest is
+// taken), as index relations over `stamps_s` (sorted ascending). *unmatched counts the others.
+std::vector<core::PoseRelation> relationsAtStamps(const std::vector<TimedRelation>& relations,
+                                                  const std::vector<double>& stamps_s,
+                                                  double max_gap_s, int* unmatched);
 
 struct BuildMapOptions {
   double resolution_m = 0.05;
-  double min_travel_m = 0.20;          // graph nodes only after this much motion...
-  double min_rotation_rad = 0.17;      // ...or rotation
   double max_endpoint_range_m = 20.0;  // endpoints farther than this do not size the map
   double margin_m = 1.0;
-  core::Pose2 T_robot_laser;  // see logLaserMount()
+  core::Pose2 T_robot_laser;                 // see logLaserMount(); copied into the builder
+  core::PoseGraphMapBuilderOptions builder;  // the SLAM itself (core/slam)
 };
 
-// M0 by SLAM, as the paper assumes: a Lu–Milios pose graph over the whole log (odometry edges
-// plus scan matches, loop closures among nodes whose estimates come close), rendered into an
-// occupancy grid that covers every endpoint.
+// M0 by SLAM, as the paper assumes: core's PoseGraphMapBuilder over every laser record with
+// the given odometry (node selection, sequential matches, verified loop closures), rendered
+// into an occupancy grid that covers every endpoint.
 struct BuiltMap {
   core::ProbabilityGrid map;
   std::vector<int> node_records;            // log record index of each graph node
   std::vector<core::Pose2> node_poses;      // optimised T_map_robot per node
   std::vector<core::Pose2> odometry_poses;  // the odometry of the same nodes
-  int icp_edges = 0;
+  int icp_edges = 0;                        // sequential scan-match edges + loop closures
+  core::PoseGraphMapBuilderDiagnostics diagnostics;
+  std::vector<core::LoopClosure> loop_closures;
 };
 core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Pose2>& odometry,
                                 const BuildMapOptions& options);
