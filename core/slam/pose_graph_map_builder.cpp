@@ -56,7 +56,8 @@ struct PoseGraphMapBuilder::Hypothesis {
   Pose2 z;       // T_from_to (ICP)
   Eigen::Matrix3d information = Eigen::Matrix3d::Identity();
   Pose2 implied;  // global pose of the query it implies (at proposal time)
-  double score = 0.0, runner_up = 0.0, significance = 0.0, window_m = 0.0;
+  double score = 0.0, runner_up = 0.0, significance = 0.0, window_m = 0.0, correction_m = 0.0;
+  bool final_pass = false;
   int group = -1;
 };
 
@@ -135,7 +136,7 @@ Status PoseGraphMapBuilderOptions::validate() const {
       !positive(loop_max_icp_shift_m) || !positive(loop_max_icp_shift_rad) || loop_group_size < 1 ||
       loop_group_size > 100 || !positive(loop_group_path_m) || !positive(loop_group_tolerance_m) ||
       !positive(loop_group_tolerance_rad) || !positive(loop_max_residual_m) ||
-      !positive(loop_max_residual_rad)) {
+      !positive(loop_max_residual_rad) || !positive(loop_max_residual_chi2)) {
     return invalidArgument(
         "map builder: loop verification: score in [0, 1), runner-up ratio in (0, 1], group "
         "size in [1, 100], tolerances and residual limits > 0");
@@ -315,11 +316,14 @@ void PoseGraphMapBuilder::matchSequential(int k) {
     e.b = k;
     e.z = r.T_reference_query;
     e.kind = Edge::Kind::kSequential;
-    const Eigen::Matrix3d information = options_.sequential_information_scale * r.information;
+    // Weighted by the match's information; the covariance that sizes search windows adds the
+    // drift model's (a chain of matches drifts more than their Hessians say). Flooring the
+    // weights with the drift model too made Intel's tuning seeds worse (RMS 0.115 against
+    // 0.088 m on seeds 1-5).
+    Eigen::Matrix3d information = options_.sequential_information_scale * r.information;
     if (!sqrtInformation(information, &e.sqrt_information)) return false;
-    Eigen::Matrix3d regularised = information;
-    regularised.diagonal().array() += 1e-6;
-    e.covariance = regularised.inverse() + driftCovariance(e.z);
+    information.diagonal().array() += 1e-6;
+    e.covariance = information.inverse() + driftCovariance(e.z);
     adjacency_[static_cast<std::size_t>(a)].push_back(static_cast<int>(edges_.size()));
     adjacency_[static_cast<std::size_t>(k)].push_back(static_cast<int>(edges_.size()));
     edges_.push_back(e);
@@ -677,6 +681,8 @@ void PoseGraphMapBuilder::queryLoops(int q, bool final_pass) {
     h.runner_up = m->runner_up_score;
     h.significance = m->significance();
     h.window_m = w.half_width_m;
+    h.correction_m = record.correction_m;
+    h.final_pass = final_pass;
     found.push_back(h);
   }
   // Two submaps that explain the query at places farther apart than the graph's uncertainty
@@ -799,6 +805,9 @@ void PoseGraphMapBuilder::acceptGroup(std::vector<Hypothesis> group) {
     e.closure.runner_up_score = h.runner_up;
     e.closure.significance = h.significance;
     e.closure.window_m = h.window_m;
+    e.closure.correction_m = h.correction_m;
+    e.closure.final_pass = h.final_pass;
+    e.closure.covariance = e.covariance;
     adjacency_[static_cast<std::size_t>(e.a)].push_back(static_cast<int>(edges_.size()));
     adjacency_[static_cast<std::size_t>(e.b)].push_back(static_cast<int>(edges_.size()));
     added.push_back(static_cast<int>(edges_.size()));
@@ -807,20 +816,32 @@ void PoseGraphMapBuilder::acceptGroup(std::vector<Hypothesis> group) {
     edges_.push_back(e);
   }
   if (added.empty()) return;
-  // Keep the estimates, in case the group is taken out again.
+  // Keep the estimates, in case the group is taken out again, and which closures of earlier
+  // groups the graph satisfies now.
   std::vector<Pose2> before(nodes_.size());
   for (int i = 0; i < nodeCount(); ++i) before[static_cast<std::size_t>(i)] = pose(i);
-  const bool solved = solve().isOk();
-  int bad = 0;
-  for (int ei : added) {
+  const auto satisfied = [&](const Edge& e) { return closureSatisfied(e); };
+  std::vector<int> satisfied_before;
+  for (int ei = 0; ei < static_cast<int>(edges_.size()); ++ei) {
     const Edge& e = edges_[static_cast<std::size_t>(ei)];
-    const Pose2 r = e.z.between(pose(e.a).between(pose(e.b)));
-    if (!solved || std::hypot(r.x_m, r.y_m) > options_.loop_max_residual_m ||
-        std::abs(r.theta_rad) > options_.loop_max_residual_rad) {
-      ++bad;
+    if (e.kind == Edge::Kind::kLoop && e.active && e.group != id && satisfied(e)) {
+      satisfied_before.push_back(ei);
     }
   }
-  if (2 * bad > static_cast<int>(added.size())) {
+  // First with the new closures plain (least squares): a robust loss bounds the pull of a
+  // closure metres away from the estimate, and the loop would stay open; then robust again,
+  // from the closed loop, so that closures the rest disagrees with count little.
+  const bool solved = solve(id).isOk() && solve().isOk();
+  int bad = 0;
+  for (int ei : added) {
+    if (!solved || !satisfied(edges_[static_cast<std::size_t>(ei)])) ++bad;
+  }
+  // A group the graph cannot satisfy, or that breaks closures it satisfied before (it
+  // contradicts them: one side is wrong, and the earlier ones were confirmed first).
+  int broken = 0;
+  for (int ei : satisfied_before) broken += !satisfied(edges_[static_cast<std::size_t>(ei)]);
+  if (2 * bad > static_cast<int>(added.size()) ||
+      broken > std::max(1, static_cast<int>(added.size()) / 2)) {
     for (int ei : added) {
       Edge& e = edges_[static_cast<std::size_t>(ei)];
       e.active = false;
@@ -837,12 +858,34 @@ void PoseGraphMapBuilder::acceptGroup(std::vector<Hypothesis> group) {
   ++diagnostics_.groups_accepted;
 }
 
-Status PoseGraphMapBuilder::solve() {
+bool LoopClosure::wrongBy(const Pose2& error, double max_m, double max_rad, double max_chi2) const {
+  if (std::hypot(error.x_m, error.y_m) <= max_m && std::abs(error.theta_rad) <= max_rad) {
+    return false;
+  }
+  const Eigen::Vector3d v(error.x_m, error.y_m, error.theta_rad);
+  return v.dot(covariance.ldlt().solve(v)) > max_chi2;
+}
+
+bool PoseGraphMapBuilder::closureSatisfied(const Edge& e) const {
+  const Pose2 r = e.z.between(pose(e.a).between(pose(e.b)));
+  if (std::hypot(r.x_m, r.y_m) <= options_.loop_max_residual_m &&
+      std::abs(r.theta_rad) <= options_.loop_max_residual_rad) {
+    return true;
+  }
+  // Beyond the limits only along what the match leaves open (along a corridor): its own
+  // covariance explains the residual.
+  const Eigen::Vector3d v(r.x_m, r.y_m, r.theta_rad);
+  return v.dot(e.covariance.ldlt().solve(v)) <= options_.loop_max_residual_chi2;
+}
+
+Status PoseGraphMapBuilder::solve(int plain_group) {
   ceres::Problem problem;
   for (const Edge& e : edges_) {
     if (!e.active) continue;
     ceres::LossFunction* loss = nullptr;
-    if (e.kind == Edge::Kind::kLoop) loss = new ceres::CauchyLoss(options_.loop_cauchy_scale);
+    if (e.kind == Edge::Kind::kLoop && e.group != plain_group) {
+      loss = new ceres::CauchyLoss(options_.loop_cauchy_scale);
+    }
     if (e.kind == Edge::Kind::kSequential) loss = new ceres::HuberLoss(options_.huber_delta);
     problem.AddResidualBlock(createRelativePoseCostFunction(e.z, e.sqrt_information), loss,
                              nodes_[static_cast<std::size_t>(e.a)]->pose,
@@ -893,11 +936,7 @@ Status PoseGraphMapBuilder::finish() {
     int removed = 0;
     for (Edge& e : edges_) {
       if (e.kind != Edge::Kind::kLoop || !e.active) continue;
-      const Pose2 r = e.z.between(pose(e.a).between(pose(e.b)));
-      if (std::hypot(r.x_m, r.y_m) <= options_.loop_max_residual_m &&
-          std::abs(r.theta_rad) <= options_.loop_max_residual_rad) {
-        continue;
-      }
+      if (closureSatisfied(e)) continue;
       e.active = false;
       auto& pa = nodes_[static_cast<std::size_t>(e.a)]->loop_partners;
       auto& pb = nodes_[static_cast<std::size_t>(e.b)]->loop_partners;

@@ -57,8 +57,9 @@ struct PoseGraphMapBuilderOptions {
   double huber_delta = 1.0;        // robust loss of sequential edges (whitened units)
   double loop_cauchy_scale = 1.0;  // robust loss of loop closures (whitened units)
 
-  // How uncertain a chain of sequential matches is, per step (added to the ICP covariance):
-  // the growth that sizes loop-closure search windows. translation σ = min + fraction ·
+  // How uncertain a chain of sequential matches is, per step (added to the ICP covariance of
+  // each sequential edge in the uncertainty that sizes loop-closure search windows; the
+  // optimisation weighs edges by their information alone). translation σ = min + fraction ·
   // distance, rotation σ = min + fraction · |turn| + per_m · distance.
   double drift_translation_fraction = 0.03;
   double drift_translation_min_m = 0.01;
@@ -100,8 +101,11 @@ struct PoseGraphMapBuilderOptions {
   //   travel agree with each other (the cycle they form through the graph closes within
   //   loop_group_tolerance_m / _rad plus window_sigmas × the graph's σ along the cycle's two
   //   legs); unconfirmed proposals expire,
-  // - once optimised, every closure of the group has a residual within
-  //   loop_max_residual_m / _rad, else the whole group is taken out again.
+  // - once optimised, most closures of the group have a residual within
+  //   loop_max_residual_m / _rad (or beyond them only along directions the match leaves open:
+  //   within loop_max_residual_chi2 under its covariance), and the group breaks (pushes beyond
+  //   those limits) no more than half its size of the closures accepted before it, else it is taken
+  //   out again; after the last node, single closures beyond the limits are taken out too.
   // Different submaps that each explain a query at poses farther apart than that tolerance
   // (with the graph's σ between the two submaps) make the query ambiguous: none is kept.
   double loop_min_score = 0.35;
@@ -115,6 +119,7 @@ struct PoseGraphMapBuilderOptions {
   double loop_group_tolerance_rad = 0.05;
   double loop_max_residual_m = 0.3;
   double loop_max_residual_rad = 0.06;
+  double loop_max_residual_chi2 = 16.3;  // χ²(3 dof, 99.9 %) under the closure's covariance
   // After the last node: passes in which every node (every loop_query_spacing_m) looks for
   // closures again from the optimised graph; stops early when a pass accepts nothing.
   int final_passes = 1;
@@ -209,7 +214,15 @@ struct LoopClosure {
   double score = 0.0;
   double runner_up_score = 0.0;
   double significance = 0.0;
-  double window_m = 0.0;  // half width of the search that found it
+  double window_m = 0.0;      // half width of the search that found it
+  double correction_m = 0.0;  // how far it moved the query from the graph's estimate then
+  bool final_pass = false;    // found after the last node, from the optimised graph
+  // Covariance of T_from_to in the graph (of x, y, θ in the older node's frame): along a
+  // corridor, large along it.
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  // Whether an error of T_from_to (from the truth, in the older node's frame) makes it wrong:
+  // beyond max_m or max_rad, and not explained by the covariance (χ² above max_chi2).
+  bool wrongBy(const Pose2& error, double max_m, double max_rad, double max_chi2) const;
 };
 
 // M0 by SLAM, as the paper assumes (and issue #11 asks of it): a pose graph over a whole
@@ -290,7 +303,10 @@ class PoseGraphMapBuilder {
   void expireHypotheses(double path_m);
   bool consistent(const Hypothesis& a, const Hypothesis& b) const;
   void acceptGroup(std::vector<Hypothesis> group);
-  Status solve();
+  // Optimises the graph; closures of group `plain_group` without their robust loss.
+  Status solve(int plain_group = -1);
+  // Whether the graph agrees with a closure (see loop_max_residual_*).
+  bool closureSatisfied(const Edge& e) const;
   Eigen::Matrix3d odometryCovariance(const Pose2& step) const;
   Eigen::Matrix3d driftCovariance(const Pose2& step) const;
   Pose2 pose(int i) const;

@@ -137,15 +137,21 @@ int runBuildMap(const deltamap::tools::ReplayLog& log,
     bench_after = core::relationError(built->node_poses, at);
   }
   // Accepted closures checked against the corrected poses: a wrong closure is worse than none.
-  int wrong_closures = 0;
-  double worst_closure_m = 0.0;
+  int wrong_closures = 0, loose_closures = 0;
+  double worst_closure_m = 0.0, largest_correction_m = 0.0, largest_window_m = 0.0;
   for (const auto& c : built->loop_closures) {
     const core::Pose2 truth = node_reference[static_cast<std::size_t>(c.from_node)].between(
         node_reference[static_cast<std::size_t>(c.to_node)]);
     const core::Pose2 e = truth.between(c.T_from_to);
     const double d = std::hypot(e.x_m, e.y_m);
     worst_closure_m = std::max(worst_closure_m, d);
-    if (d > 0.5 || std::abs(e.theta_rad) > 0.1) {
+    if (c.correction_m > largest_correction_m) {
+      largest_correction_m = c.correction_m;
+      largest_window_m = c.window_m;
+    }
+    if (!c.wrongBy(e, 0.5, 0.1, 16.3)) {
+      if (d > 0.5 || std::abs(e.theta_rad) > 0.1) ++loose_closures;
+    } else {
       ++wrong_closures;
       std::printf(
           "  wrong closure: node %d -> %d, %.3f m / %.3f rad off; score %.3f, runner-up "
@@ -181,9 +187,10 @@ int runBuildMap(const deltamap::tools::ReplayLog& log,
       d.loop_rejected_ambiguous, d.loop_rejected_unconfirmed, d.loop_rejected_residual,
       d.loop_accepted, d.groups_accepted, d.groups_rejected);
   std::printf(
-      "accepted closures against the corrected poses: %d wrong (> 0.5 m or 0.1 rad), "
-      "worst %.3f m\n",
-      wrong_closures, worst_closure_m);
+      "accepted closures against the corrected poses: %d wrong (> 0.5 m or 0.1 rad and beyond "
+      "their covariance, chi2 > 16.3), %d off only along what they leave open; worst %.3f m; "
+      "largest correction %.2f m (found in a ±%.2f m window)\n",
+      wrong_closures, loose_closures, worst_closure_m, largest_correction_m, largest_window_m);
   std::printf(
       "error vs the log's corrected poses (%d nodes):\n"
       "  odometry  RMS %.3f m (gauge-free %.3f), mean %.3f, max %.3f; relations %.3f m / %.4f "

@@ -94,6 +94,7 @@ void visitPoseGraphMapBuilderOptions(V& v, core::PoseGraphMapBuilderOptions* o) 
     s.value("group_tolerance_rad", &o->loop_group_tolerance_rad, 1e-4, 3.2);
     s.value("max_residual_m", &o->loop_max_residual_m, 1e-4, 100.0);
     s.value("max_residual_rad", &o->loop_max_residual_rad, 1e-4, 3.2);
+    s.value("max_residual_chi2", &o->loop_max_residual_chi2, 1e-3, 1e9);
     s.value("information_scale", &o->loop_information_scale, 1e-9, 1e9);
     s.value("cauchy_scale", &o->loop_cauchy_scale, 1e-6, 1e6);
     s.value("final_passes", &o->final_passes, 0, 10);

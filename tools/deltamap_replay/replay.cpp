@@ -63,6 +63,26 @@ std::vector<core::Pose2> replayOdometry(const ReplayLog& log, double translation
   return odometry;
 }
 
+core::Status parseRelationLine(std::string_view line, TimedRelation* relation) {
+  std::istringstream fields{std::string(line)};
+  std::string tag;
+  if (!(fields >> tag) || tag != "FIXED") {
+    return core::Status(core::StatusCode::kNotFound, "not a FIXED relation");
+  }
+  TimedRelation r;
+  double z = 0.0, roll = 0.0, pitch = 0.0;
+  std::string rest;
+  if (!(fields >> r.t1_s >> r.t2_s >> r.relative.x_m >> r.relative.y_m >> z >> roll >> pitch >>
+        r.relative.theta_rad) ||
+      !std::isfinite(r.t1_s) || !std::isfinite(r.t2_s) || !r.relative.isFinite() ||
+      !std::isfinite(z) || !std::isfinite(roll) || !std::isfinite(pitch)) {
+    return core::invalidArgument("expected FIXED t1 t2 x y z roll pitch yaw (finite numbers)");
+  }
+  r.relative.theta_rad = core::normalizeAngle(r.relative.theta_rad);
+  *relation = r;
+  return core::Status::ok();
+}
+
 core::Result<std::vector<TimedRelation>> loadRelations(const std::string& path) {
   std::ifstream in(path);
   if (!in) return core::Status(core::StatusCode::kIoError, path + ": cannot read relations");
@@ -71,16 +91,11 @@ core::Result<std::vector<TimedRelation>> loadRelations(const std::string& path) 
   int number = 0;
   while (std::getline(in, line)) {
     ++number;
-    std::istringstream fields(line);
-    std::string tag;
-    if (!(fields >> tag) || tag != "FIXED") continue;
     TimedRelation r;
-    double z, roll, pitch;
-    if (!(fields >> r.t1_s >> r.t2_s >> r.relative.x_m >> r.relative.y_m >> z >> roll >> pitch >>
-          r.relative.theta_rad) ||
-        !std::isfinite(r.t1_s) || !std::isfinite(r.t2_s) || !r.relative.isFinite()) {
-      return core::invalidArgument(path + ":" + std::to_string(number) +
-                                   ": expected FIXED t1 t2 x y z roll pitch yaw");
+    const core::Status s = parseRelationLine(line, &r);
+    if (s.code() == core::StatusCode::kNotFound) continue;
+    if (!s.isOk()) {
+      return core::invalidArgument(path + ":" + std::to_string(number) + ": " + s.message());
     }
     out.push_back(r);
   }

@@ -4,6 +4,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/delta_mapper/delta_mapper.h"
@@ -51,6 +52,9 @@ struct TimedRelation {
   double t1_s = 0.0, t2_s = 0.0;
   core::Pose2 relative;
 };
+// Parses one line of a relations file: kNotFound for lines that are not FIXED relations
+// (comments, blank lines), kInvalidArgument for a FIXED line without eight finite numbers. Pure.
+core::Status parseRelationLine(std::string_view line, TimedRelation* relation);
 core::Result<std::vector<TimedRelation>> loadRelations(const std::string& path);
 // The relations whose two times both lie within max_gap_s of a pose time (the nearest is
 // taken), as index relations over `stamps_s` (sorted ascending). *unmatched counts the others.

@@ -67,7 +67,10 @@ struct BuildRun {
   std::vector<Pose2> truth, estimate, odometry;  // per node
   PoseGraphMapBuilderDiagnostics diagnostics;
   std::vector<LoopClosure> closures;
-  int wrong_closures = 0;  // more than 0.5 m or 0.1 rad from the truth
+  // Closures more than 0.5 m or 0.1 rad from the truth, beyond what their covariance allows
+  // (χ² above 16.3); and those off only along a direction their covariance leaves open.
+  int wrong_closures = 0;
+  int loose_closures = 0;
   TrajectoryError error, odometry_error;
   std::unique_ptr<PoseGraphMapBuilder> builder;
 };
@@ -101,7 +104,11 @@ inline BuildRun build(const std::vector<Box>& world, const std::vector<Pose2>& r
     const Pose2 e = run.truth[static_cast<std::size_t>(c.from_node)]
                         .between(run.truth[static_cast<std::size_t>(c.to_node)])
                         .between(c.T_from_to);
-    if (std::hypot(e.x_m, e.y_m) > 0.5 || std::abs(e.theta_rad) > 0.1) ++run.wrong_closures;
+    if (c.wrongBy(e, 0.5, 0.1, 16.3)) {
+      ++run.wrong_closures;
+    } else if (std::hypot(e.x_m, e.y_m) > 0.5 || std::abs(e.theta_rad) > 0.1) {
+      ++run.loose_closures;
+    }
   }
   run.error = trajectoryError(run.estimate, run.truth);
   run.odometry_error = trajectoryError(run.odometry, run.truth);

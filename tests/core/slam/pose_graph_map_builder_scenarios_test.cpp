@@ -31,11 +31,13 @@ TEST(PoseGraphMapBuilderTest, ClosesASyntheticLoopWithCorruptedOdometry) {
     const auto& d = run.diagnostics;
     std::printf(
         "seed %llu: %d nodes, odometry RMS %.3f m (max %.3f), built RMS %.3f m (gauge-free "
-        "%.3f, max %.3f); closures: %d searches, %d proposed, %d verified, %d accepted, %d wrong\n",
+        "%.3f, max %.3f); closures: %d searches, %d proposed, %d verified, %d accepted, %d wrong, "
+        "%d off only along what they leave open\n",
         static_cast<unsigned long long>(seed), run.builder->nodeCount(),
         run.odometry_error.rms_position_m, run.odometry_error.max_position_m,
         run.error.rms_position_m, run.error.aligned_rms_position_m, run.error.max_position_m,
-        d.loop_searches, d.loop_proposed, d.loop_verified, d.loop_accepted, run.wrong_closures);
+        d.loop_searches, d.loop_proposed, d.loop_verified, d.loop_accepted, run.wrong_closures,
+        run.loose_closures);
     EXPECT_GT(run.odometry_error.max_position_m, 1.0);  // the drift is real
     EXPECT_GT(d.loop_accepted, 5);
     EXPECT_EQ(run.wrong_closures, 0);

@@ -6,19 +6,24 @@
 #include <fstream>
 #include <string>
 
+#include <yaml-cpp/yaml.h>
+
 #include "core/grid/acceptance_index.h"
 #include "hal/carmen/carmen_log.h"
 #include "simulator/sensors/laser_model.h"
 #include "simulator/world/world.h"
+#include "tests/hal/files/temp_dir.h"
 #include "tools/deltamap_replay/replay.h"
 
 namespace deltamap::tools {
 namespace {
 
 // Writes a CARMEN log of a robot driving a loop around one storage block of the paper's
-// warehouse (simulator world + LMS200 laser model), poses exact (like a corrected log).
-std::string writeSimulatedLog(sim::World* world, const std::string& name) {
-  const std::string path = ::testing::TempDir() + name;
+// warehouse (simulator world + LMS200 laser model), poses exact (like a corrected log), into
+// `folder` (each test has its own: CTest runs tests in parallel).
+std::string writeSimulatedLog(sim::World* world, const std::string& folder,
+                              const std::string& name) {
+  const std::string path = folder + "/" + name;
   std::ofstream out(path);
   sim::LaserOptions laser_options;
   laser_options.beam_count = 181;
@@ -59,9 +64,11 @@ class ReplayTest : public ::testing::Test {
     auto w = sim::World::create(sim::defaultLayout(), 3);
     ASSERT_TRUE(w.isOk()) << w.status().toString();
     world_ = std::make_unique<sim::World>(std::move(w).value());
-    log_path_ = writeSimulatedLog(world_.get(), "replay_static.log");
+    ASSERT_FALSE(dir_.path().empty()) << "cannot make a temp folder";
+    log_path_ = writeSimulatedLog(world_.get(), dir_.path(), "replay_static.log");
     carmen_.range_max_m = 8.0;
   }
+  TempDir dir_;  // this test's own folder, removed afterwards
   std::unique_ptr<sim::World> world_;
   std::string log_path_;
   hal::CarmenOptions carmen_;
@@ -108,7 +115,7 @@ TEST_F(ReplayTest, PipelineTracksAndMapsRemovedContainers) {
     }
   }
   ASSERT_GE(removed, 2);
-  log_path_ = writeSimulatedLog(world_.get(), "replay_changed.log");
+  log_path_ = writeSimulatedLog(world_.get(), dir_.path(), "replay_changed.log");
   auto log = loadReplayLog(log_path_, carmen_, 0);
   ASSERT_TRUE(log.isOk());
   const auto odometry = replayOdometry(*log, 0.01, 0.005, 9);
@@ -136,7 +143,7 @@ TEST_F(ReplayTest, PipelineTracksAndMapsRemovedContainers) {
 
 TEST_F(ReplayTest, CommandLineBuildsAMapAndFailsClearly) {
   const std::string bin = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-replay";
-  const std::string out = ::testing::TempDir() + "replay_cli";
+  const std::string out = dir_.file("replay_cli");
   const std::string cmd = bin + " " + log_path_ + " --build-map --range-max 8 --out " + out +
                           " --odometry-noise 0.02 > " + out + ".txt 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
@@ -154,6 +161,81 @@ TEST_F(ReplayTest, CommandLineBuildsAMapAndFailsClearly) {
   std::string line;
   std::getline(err, line);
   EXPECT_NE(line.find("/nonexistent.log"), std::string::npos) << line;
+}
+
+// The issue #11 corruption through the command line: the built trajectory beats the corrupted
+// odometry, the summary and the search log are written, and the builder's options can be
+// printed and read back (a misspelt key is an error naming it). (The loop round one block of
+// the paper's warehouse of identical container rows only meets its start at its end; the
+// closures proposed there alias to the next row and are refused.)
+TEST_F(ReplayTest, CommandLineCorruptsOdometryAndReadsBuilderOptions) {
+  const std::string bin = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-replay";
+  const std::string out = dir_.file("corrupt");
+  const std::string cmd = bin + " " + log_path_ + " --build-map --range-max 8 --corrupt " +
+                          "--corrupt-rotation-per-m 0.05 --corrupt-rotation-bias-per-m 0.01 --seed "
+                          "3 --search-log --out " +
+                          out + " > " + out + ".txt 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << readAll(out + ".txt");
+  YAML::Node summary = YAML::LoadFile(out + "/build_summary.yaml");
+  const double odometry = summary["odometry_rms_m"].as<double>();
+  const double built = summary["rms_m"].as<double>();
+  EXPECT_GT(odometry, 0.3);
+  EXPECT_LT(built, odometry / 3.0) << readAll(out + ".txt");
+  EXPECT_LE(summary["aligned_rms_m"].as<double>(), built + 1e-9);
+  EXPECT_EQ(summary["wrong_closures"].as<int>(), 0);
+  EXPECT_GT(summary["loop_searches"].as<int>(), 0);
+  const std::string searches = readAll(out + "/loop_searches.csv");
+  EXPECT_EQ(searches.rfind("query,anchor,", 0), 0u);
+  EXPECT_NE(searches.find(",runner_up"), std::string::npos);  // the warehouse's rows alias
+
+  const std::string printed = dir_.file("printed.yaml");
+  ASSERT_EQ(std::system((bin + " x --print-builder-config > " + printed).c_str()), 0);
+  YAML::Node options = YAML::LoadFile(printed);
+  ASSERT_TRUE(options["map_builder"]["loop"]["window_sigmas"].IsDefined());
+  const std::string custom =
+      dir_.write("custom.yaml", "map_builder:\n  loop:\n    window_sigmas: 2.5\n");
+  const std::string reprinted = dir_.file("reprinted.yaml");
+  ASSERT_EQ(
+      std::system((bin + " x --print-builder-config --builder-config " + custom + " > " + reprinted)
+                      .c_str()),
+      0);
+  EXPECT_DOUBLE_EQ(YAML::LoadFile(reprinted)["map_builder"]["loop"]["window_sigmas"].as<double>(),
+                   2.5);
+  const std::string bad = dir_.write("bad.yaml", "map_builder:\n  loop:\n    window_sigma: 2\n");
+  const std::string err = dir_.file("bad.txt");
+  EXPECT_NE(std::system((bin + " " + log_path_ + " --build-map --builder-config " + bad + " > " +
+                         err + " 2>&1")
+                            .c_str()),
+            0);
+  EXPECT_NE(readAll(err).find("window_sigma"), std::string::npos) << readAll(err);
+}
+
+TEST(ReplayRelationsTest, ReadsBenchmarkRelationsAndMatchesThemToPoses) {
+  TempDir dir;
+  const std::string path = dir.write("r.relations",
+                                     "# comment\n"
+                                     "FIXED 10.0 11.0 0.5 0.1 0 0 0 0.05\n"
+                                     "FIXED 11.0 30.0 -1.0 2.0 0 0 0 1.0\n"
+                                     "FIXED 10.0 99.0 0 0 0 0 0 0\n");
+  auto relations = loadRelations(path);
+  ASSERT_TRUE(relations.isOk()) << relations.status().toString();
+  ASSERT_EQ(relations->size(), 3u);
+  EXPECT_DOUBLE_EQ((*relations)[1].relative.y_m, 2.0);
+  EXPECT_NEAR((*relations)[0].relative.theta_rad, 0.05, 1e-12);
+  const std::vector<double> stamps = {9.0, 10.01, 11.0, 20.0, 29.98};
+  int unmatched = 0;
+  const auto at = relationsAtStamps(*relations, stamps, 0.05, &unmatched);
+  ASSERT_EQ(at.size(), 2u);
+  EXPECT_EQ(unmatched, 1);  // t = 99 has no pose
+  EXPECT_EQ(at[0].from, 1);
+  EXPECT_EQ(at[0].to, 2);
+  EXPECT_EQ(at[1].from, 2);
+  EXPECT_EQ(at[1].to, 4);
+  const std::string broken = dir.write("b.relations", "FIXED 1 2 3\n");
+  auto bad = loadRelations(broken);
+  ASSERT_FALSE(bad.isOk());
+  EXPECT_NE(bad.status().message().find(":1:"), std::string::npos) << bad.status().message();
+  EXPECT_FALSE(loadRelations(dir.file("missing")).isOk());
 }
 
 }  // namespace
