@@ -1,6 +1,6 @@
 # libFuzzer targets: every *_fuzz.cpp here becomes one (needs clang; DELTAMAP_BUILD_FUZZ=ON).
 # A target named <part>_..._fuzz links the first of deltamap_hal_<part>, deltamap_daemon_<part>,
-# deltamap_simulator_<part> that exists, else the deltamap_hal umbrella. Shared bodies
+# deltamap_simulator_<part>, deltamap_tools_<part> that exists, else the deltamap_hal umbrella. Shared bodies
 # (<name>_fuzz_body.h) are also replayed deterministically by tests/fuzz_replay.
 # scripts/run-fuzzers.sh builds and runs them all.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -15,7 +15,7 @@ foreach(src ${_fuzz_sources})
   target_compile_options(${name} PRIVATE ${DELTAMAP_WARNING_FLAGS} -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   set(_lib deltamap_hal)
-  foreach(module hal daemon simulator)
+  foreach(module hal daemon simulator tools)
     if(TARGET deltamap_${module}_${part})
       set(_lib deltamap_${module}_${part})
       break()

@@ -2,5 +2,5 @@
 deltamap_test(fuzz_replay_test
   SOURCES fuzz_replay_test.cpp
   DEPS deltamap_hal_carmen deltamap_hal_files deltamap_hal_lcm deltamap_daemon_config
-       deltamap_simulator_world
+       deltamap_simulator_world deltamap_tools_replay
   LABELS fuzz)

@@ -18,6 +18,8 @@
 #include "tests/fuzz/config_delta_mapper_fuzz_body.h"
 #include "tests/fuzz/files_fuzz_body.h"
 #include "tests/fuzz/lcm_checked_decode_fuzz_body.h"
+#include "tests/fuzz/replay_builder_config_fuzz_body.h"
+#include "tests/fuzz/replay_relations_fuzz_body.h"
 #include "tests/fuzz/world_layout_fuzz_body.h"
 #include "tests/fuzz_replay/lcm_seeds.h"
 #include "tests/fuzz_replay/replay_mutator.h"
@@ -72,6 +74,18 @@ TEST(CarmenLineFuzzReplayTest, ReadingBeyondFloatRangeIsRefused) {
   EXPECT_EQ(hal::parseCarmenLine(line, {}, &record).code(), core::StatusCode::kInvalidArgument);
   runOnce(hal::fuzzCarmenLine, line);
   runOnce(hal::fuzzCarmenLine, "FLASER 3 1.0 3e38 2.0 0 0 0 0 0 0 7.5 host 7.5");
+}
+
+TEST(RelationLineFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
+  const std::vector<Bytes> seeds =
+      seedsOf("replay_relations_fuzz", {toBytes("FIXED 1 2 3 4 5 6 7 100\n")});
+  EXPECT_GT(replay(seeds, 3000, 2000, 200, true, 21, tools::fuzzRelationLine), 10000);
+}
+
+TEST(BuilderOptionsFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
+  const std::vector<Bytes> seeds =
+      seedsOf("replay_builder_config_fuzz", {toBytes(tools::printPoseGraphMapBuilderOptions({}))});
+  EXPECT_GT(replay(seeds, 200, 200, 200, true, 22, tools::fuzzBuilderOptions), 700);
 }
 
 TEST(RosMapYamlFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
