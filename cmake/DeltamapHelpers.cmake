@@ -1,5 +1,10 @@
 # Helpers so every component is declared the same way.
 
+# The shared real data (CARMEN logs, ROS maps) that tests read at run time: ../shared beside the
+# source tree, or elsewhere for a worktree (-DDELTAMAP_SHARED_DIR=/work/shared).
+set(DELTAMAP_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
+    "folder holding data/carmen and data/maps, read by tests at run time")
+
 # deltamap_library(NAME SOURCES a.cpp ... [DEPS target ...] [PUBLIC_DEPS target ...])
 # A static library of our own code with the project's warning flags.
 function(deltamap_library name)
@@ -32,7 +37,7 @@ function(deltamap_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     DELTAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    DELTAMAP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    DELTAMAP_SHARED_DIR="${DELTAMAP_SHARED_DIR}"
     DELTAMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   # gtest_discover_tests cannot pass a list property, so the labels travel as one label
