@@ -18,7 +18,9 @@
 
 namespace deltamap::core {
 
-// Every choice of the pose-graph map builder, with where its default comes from.
+// Every choice of the pose-graph map builder, with where its default comes from. Defaults
+// were chosen on the tuning set (Intel with corruption seeds 1-5 and the synthetic worlds of
+// tests/core/slam); ACES and Intel seeds 100-109 are the evaluation set (docs/results.md).
 struct PoseGraphMapBuilderOptions {
   Pose2 T_robot_laser;  // laser mounting pose
   int max_nodes = 20000;
@@ -31,7 +33,7 @@ struct PoseGraphMapBuilderOptions {
 
   // Odometry edge noise (σ per step): translation σ = min + fraction · distance, rotation
   // σ = min + per_m · distance + fraction · |turn|. Defaults cover the corruption of issue
-  // #11 (5 % scale, 1 % lateral, 2 % of the turn) with a margin, and 0.02 rad/m for heading
+  // #11 (5 % scale, 1 % lateral, 2 % of the turn) with a margin, and 0.03 rad/m for heading
   // drift on straight runs that real wheel odometry has.
   double odometry_translation_fraction = 0.06;
   double odometry_translation_min_m = 0.01;
@@ -208,7 +210,7 @@ struct PoseGraphMapBuilderDiagnostics {
 
 // One verified loop closure in the graph at the end (for plots and tests).
 struct LoopClosure {
-  int from_node = 0;  // the older node
+  int from_node = 0;  // the submap's node (the older one, except for final-pass closures)
   int to_node = 0;    // the query
   Pose2 T_from_to;
   double score = 0.0;
