@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <string>
 #include <utility>
 
 #include <ceres/autodiff_cost_function.h>
@@ -1020,6 +1021,69 @@ Status PoseGraphMapBuilder::renderMap(const GridGeometry& geometry, ProbabilityG
     if (!renderer.observed(i)) out->cells[static_cast<std::size_t>(i)] = -1;
   }
   return Status::ok();
+}
+
+namespace {
+
+// Builds the graph and fills everything of *out but the map; *builder is the finished builder.
+Status buildGraph(const std::vector<Scan>& scans, const std::vector<Pose2>& odometry,
+                  const Pose2& T_robot_laser, const PoseGraphMapBuilderOptions& options,
+                  std::unique_ptr<PoseGraphMapBuilder>* builder, PoseGraphMap* out) {
+  if (scans.size() != odometry.size()) {
+    return invalidArgument("map builder: one odometry pose per scan is needed (" +
+                           std::to_string(scans.size()) + " scans, " +
+                           std::to_string(odometry.size()) + " poses)");
+  }
+  PoseGraphMapBuilderOptions o = options;
+  o.T_robot_laser = T_robot_laser;
+  if (Status s = o.validate(); !s) return s;
+  *builder = std::make_unique<PoseGraphMapBuilder>(o);
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    auto added = (*builder)->addScan(odometry[i], scans[i]);
+    if (!added.isOk()) {
+      return Status(added.status().code(),
+                    "scan " + std::to_string(i) + ": " + added.status().message());
+    }
+  }
+  if (Status s = (*builder)->finish(); !s) return s;
+  const PoseGraphMapBuilder& b = **builder;
+  for (int k = 0; k < b.nodeCount(); ++k) {
+    out->node_inputs.push_back(b.nodeInput(k));
+    out->node_poses.push_back(b.nodePose(k));
+    out->node_odometry.push_back(b.nodeOdometry(k));
+  }
+  out->loop_closures = b.loopClosures();
+  out->diagnostics = b.diagnostics();
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<PoseGraphMap> buildPoseGraphMap(const std::vector<Scan>& scans,
+                                       const std::vector<Pose2>& odometry,
+                                       const Pose2& T_robot_laser,
+                                       const PoseGraphMapBuilderOptions& options,
+                                       const GridGeometry& geometry) {
+  std::unique_ptr<PoseGraphMapBuilder> builder;
+  PoseGraphMap out;
+  if (Status s = buildGraph(scans, odometry, T_robot_laser, options, &builder, &out); !s) return s;
+  if (Status s = builder->renderMap(geometry, &out.map); !s) return s;
+  return out;
+}
+
+Result<PoseGraphMap> buildPoseGraphMap(const std::vector<Scan>& scans,
+                                       const std::vector<Pose2>& odometry,
+                                       const Pose2& T_robot_laser,
+                                       const PoseGraphMapBuilderOptions& options,
+                                       double resolution_m, double max_endpoint_range_m,
+                                       double margin_m) {
+  std::unique_ptr<PoseGraphMapBuilder> builder;
+  PoseGraphMap out;
+  if (Status s = buildGraph(scans, odometry, T_robot_laser, options, &builder, &out); !s) return s;
+  auto geometry = builder->mapGeometry(resolution_m, max_endpoint_range_m, margin_m);
+  if (!geometry.isOk()) return geometry.status();
+  if (Status s = builder->renderMap(*geometry, &out.map); !s) return s;
+  return out;
 }
 
 }  // namespace deltamap::core

@@ -341,4 +341,31 @@ class PoseGraphMapBuilder {
   PoseGraphMapBuilderDiagnostics diagnostics_;
 };
 
+// The whole build in one call, for a caller that holds a finished sequence (the simulator's
+// `prior_map: slam`, deltamap-replay): scans[i] was taken at odometry pose odometry[i]; the
+// laser sits at T_robot_laser on the robot (it replaces options.T_robot_laser). Node 0 stays at
+// its odometry pose, so odometry given in a world's frame gives poses and map in that frame.
+struct PoseGraphMap {
+  std::vector<int> node_inputs;      // index into scans of each node's scan
+  std::vector<Pose2> node_poses;     // optimised T_map_robot of each node
+  std::vector<Pose2> node_odometry;  // the odometry pose of each node
+  std::vector<LoopClosure> loop_closures;
+  PoseGraphMapBuilderDiagnostics diagnostics;
+  ProbabilityGrid map;  // map_server-style, -1 where no ray passed
+};
+// Renders into `geometry` (e.g. a simulated world's). kInvalidArgument when the sizes differ or
+// the options do not validate; else as addScan() / finish() / renderMap().
+Result<PoseGraphMap> buildPoseGraphMap(const std::vector<Scan>& scans,
+                                       const std::vector<Pose2>& odometry,
+                                       const Pose2& T_robot_laser,
+                                       const PoseGraphMapBuilderOptions& options,
+                                       const GridGeometry& geometry);
+// The same, rendered into a geometry of its own (see mapGeometry()).
+Result<PoseGraphMap> buildPoseGraphMap(const std::vector<Scan>& scans,
+                                       const std::vector<Pose2>& odometry,
+                                       const Pose2& T_robot_laser,
+                                       const PoseGraphMapBuilderOptions& options,
+                                       double resolution_m, double max_endpoint_range_m,
+                                       double margin_m);
+
 }  // namespace deltamap::core
