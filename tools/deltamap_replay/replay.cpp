@@ -6,6 +6,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <utility>
 
 namespace deltamap::tools {
 
@@ -138,28 +139,21 @@ core::Result<BuiltMap> buildMap(const ReplayLog& log, const std::vector<core::Po
   if (odometry.size() != log.lasers.size()) {
     return core::invalidArgument("buildMap: one odometry pose per laser record is needed");
   }
-  core::PoseGraphMapBuilderOptions builder_options = options.builder;
-  builder_options.T_robot_laser = options.T_robot_laser;
-  if (auto s = builder_options.validate(); !s.isOk()) return s;
-  core::PoseGraphMapBuilder builder(builder_options);
-  for (std::size_t i = 0; i < log.lasers.size(); ++i) {
-    auto added = builder.addScan(odometry[i], log.lasers[i].scan);
-    if (!added.isOk()) return added.status();
-  }
-  if (auto s = builder.finish(); !s.isOk()) return s;
+  std::vector<core::Scan> scans;
+  scans.reserve(log.lasers.size());
+  for (const hal::CarmenRecord& r : log.lasers) scans.push_back(r.scan);
+  auto graph =
+      core::buildPoseGraphMap(scans, odometry, options.T_robot_laser, options.builder,
+                              options.resolution_m, options.max_endpoint_range_m, options.margin_m);
+  if (!graph.isOk()) return graph.status();
   BuiltMap built;
-  for (int k = 0; k < builder.nodeCount(); ++k) {
-    built.node_records.push_back(builder.nodeInput(k));
-    built.node_poses.push_back(builder.nodePose(k));
-    built.odometry_poses.push_back(builder.nodeOdometry(k));
-  }
-  built.diagnostics = builder.diagnostics();
-  built.loop_closures = builder.loopClosures();
+  built.node_records = std::move(graph->node_inputs);
+  built.node_poses = std::move(graph->node_poses);
+  built.odometry_poses = std::move(graph->node_odometry);
+  built.diagnostics = graph->diagnostics;
+  built.loop_closures = std::move(graph->loop_closures);
   built.icp_edges = built.diagnostics.sequential_edges + built.diagnostics.loop_accepted;
-  auto geometry =
-      builder.mapGeometry(options.resolution_m, options.max_endpoint_range_m, options.margin_m);
-  if (!geometry.isOk()) return geometry.status();
-  if (auto s = builder.renderMap(*geometry, &built.map); !s.isOk()) return s;
+  built.map = std::move(graph->map);
   return built;
 }
 
