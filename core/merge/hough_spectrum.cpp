@@ -53,7 +53,21 @@ Result<HoughSpectrum> HoughSpectrum::compute(const TriStateGrid& grid, const Cel
     return Status(StatusCode::kFailedPrecondition, "Hough spectrum: no occupied cell in window");
   }
 
-  const double half_diagonal = 0.5 * std::hypot(w.width(), w.height());
+  return fromPoints(xs, ys, 0.5 * std::hypot(w.width(), w.height()), bins);
+}
+
+Result<HoughSpectrum> HoughSpectrum::fromPoints(const std::vector<float>& xs,
+                                                const std::vector<float>& ys, double half_diagonal,
+                                                int bins) {
+  if (bins < kMinBins || bins > kMaxBins) {
+    return invalidArgument("Hough spectrum: bins " + std::to_string(bins) + " outside [" +
+                           std::to_string(kMinBins) + ", " + std::to_string(kMaxBins) + "]");
+  }
+  if (xs.size() != ys.size()) return invalidArgument("Hough spectrum: x and y counts differ");
+  if (xs.empty()) return Status(StatusCode::kFailedPrecondition, "Hough spectrum: no point");
+  if (!(half_diagonal >= 0.0) || half_diagonal > 1e7) {
+    return invalidArgument("Hough spectrum: half diagonal out of range");
+  }
   const int rho_offset = static_cast<int>(std::ceil(half_diagonal)) + 1;
   const int rho_bins = 2 * rho_offset + 1;
   std::vector<std::int32_t> accumulator(rho_bins);
@@ -72,7 +86,8 @@ Result<HoughSpectrum> HoughSpectrum::compute(const TriStateGrid& grid, const Cel
     const float offset = static_cast<float>(rho_offset) + 0.5f;
     for (std::size_t i = 0; i < n; ++i) {
       const float rho = xs[i] * c + ys[i] * s;
-      ++accumulator[static_cast<int>(rho + offset)];
+      const int bin = static_cast<int>(rho + offset);
+      if (bin >= 0 && bin < rho_bins) ++accumulator[bin];
     }
     double sum = 0.0;
     for (const std::int32_t v : accumulator) sum += static_cast<double>(v) * v;

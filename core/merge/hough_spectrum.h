@@ -23,6 +23,12 @@ class HoughSpectrum {
                                        int bins);
   // Spectrum of the whole grid.
   static Result<HoughSpectrum> compute(const TriStateGrid& grid, int bins);
+  // Spectrum of a point set (x, y in cells from the centre of a window of the given half
+  // diagonal, which bounds |ρ|): e.g. the structure cells of a grid without its speckle.
+  // Refuses bins outside [4, 3600], mismatched or empty point lists.
+  static Result<HoughSpectrum> fromPoints(const std::vector<float>& xs,
+                                          const std::vector<float>& ys, double half_diagonal,
+                                          int bins);
 
   int bins() const { return static_cast<int>(values_.size()); }
   // Angular width of one bin (rad).

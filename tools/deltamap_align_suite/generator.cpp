@@ -10,6 +10,8 @@
 #include <utility>
 
 #include "core/grid/ray_tracer.h"
+#include "hal/files/file_io.h"
+#include "hal/files/pgm_codec.h"
 #include "hal/files/ros_map.h"
 #include "tools/deltamap_align_suite/carmen_map.h"
 
@@ -554,7 +556,10 @@ TriStateGrid resampleToResolution(const TriStateGrid& grid, double resolution_m)
   return out;
 }
 
-core::Result<Building> makeBuilding(const std::string& name, const core::ProbabilityGrid& grid) {
+namespace {
+
+core::Result<TriStateGrid> suiteTriState(const std::string& name,
+                                         const core::ProbabilityGrid& grid) {
   core::OccupancyGrid occupancy(grid.geometry, core::OccupancyGridOptions{});
   if (core::Status s = occupancy.fromProbability(grid); !s.isOk()) {
     return core::Status(s.code(), name + ": " + s.message());
@@ -564,11 +569,37 @@ core::Result<Building> makeBuilding(const std::string& name, const core::Probabi
   if (std::abs(tri.geometry.resolution() - kSuiteResolutionM) > 1e-9) {
     tri = resampleToResolution(tri, kSuiteResolutionM);
   }
-  const CellWindow w = knownWindow(tri);
+  return tri;
+}
+
+}  // namespace
+
+core::Result<core::ProbabilityGrid> loadSuiteRosMap(const std::string& yaml) {
+  core::Result<hal::RosMapMetadata> metadata = hal::loadRosMapMetadata(yaml);
+  if (!metadata.isOk()) return metadata.status();
+  hal::RosMapMetadata md = *metadata;
+  md.occupied_thresh = std::min(md.occupied_thresh, md.free_thresh + 0.05);
+  core::Result<std::string> bytes =
+      hal::readFile(md.image, 4 * core::GridGeometry::kDefaultMaxCells);
+  if (!bytes.isOk()) return bytes.status();
+  core::Result<hal::RasterImage> image =
+      hal::decodePgm(*bytes, core::GridGeometry::kDefaultMaxCells);
+  if (!image.isOk()) {
+    return core::Status(image.status().code(), md.image + ": " + image.status().message());
+  }
+  return hal::rosMapFromImage(*image, md, core::GridGeometry::kDefaultMaxCells);
+}
+
+namespace {}  // namespace
+
+core::Result<Building> makeBuilding(const std::string& name, const core::ProbabilityGrid& grid) {
+  core::Result<TriStateGrid> tri = suiteTriState(name, grid);
+  if (!tri.isOk()) return tri.status();
+  const CellWindow w = knownWindow(*tri);
   if (w.empty()) return core::invalidArgument(name + ": the map has no known cell");
   Building b;
   b.name = name;
-  b.map = crop(tri, w, static_cast<int>(std::lround(1.0 / kSuiteResolutionM)));
+  b.map = crop(*tri, w, static_cast<int>(std::lround(1.0 / kSuiteResolutionM)));
   b.robot_places = clearFreeCells(b.map, 0.3 / kSuiteResolutionM);
   return b;
 }
@@ -581,7 +612,7 @@ core::Result<std::vector<Building>> loadBuildings(
     core::Result<core::ProbabilityGrid> grid = core::Status(core::StatusCode::kNotFound, "");
     if (name == "willow" || name == "warehouse") {
       const std::string& yaml = name == "willow" ? sources.willow_yaml : sources.warehouse_yaml;
-      grid = hal::loadRosMap(yaml);
+      grid = loadSuiteRosMap(yaml);
       if (progress) progress(name + ": " + yaml);
     } else if (name == "intel" || name == "aces") {
       const std::string& log = name == "intel" ? sources.intel_log : sources.aces_log;

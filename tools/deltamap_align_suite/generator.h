@@ -19,7 +19,7 @@ namespace deltamap::tools::align_suite {
 // Cell size of every suite map: the robots' map resolution.
 constexpr double kSuiteResolutionM = 0.05;
 
-// One real building: its map at kSuiteResolutionM, cropped to the known cells plus a margin.
+// One real building at kSuiteResolutionM, cropped to the known cells plus a margin.
 struct Building {
   std::string name;
   core::TriStateGrid map;
@@ -49,6 +49,13 @@ core::TriStateGrid resampleToResolution(const core::TriStateGrid& grid, double r
 // The tri-state view of a probability grid through the mapper's thresholds, resampled to
 // kSuiteResolutionM and cropped to its known cells plus 1 m.
 core::Result<Building> makeBuilding(const std::string& name, const core::ProbabilityGrid& grid);
+
+// A ROS map_server map for the suite: its own thresholds, except that every cell darker than
+// the free threshold by more than 5 % of the grey range is a wall. Maps with three grey levels
+// (map_saver's) load unchanged; willow-full-0.05 draws its walls in anti-aliased greys of which
+// the YAML's 0.65 keeps only scattered dark cores (13 459 cells, 1.2 %), so its walls would be
+// mostly unknown.
+core::Result<core::ProbabilityGrid> loadSuiteRosMap(const std::string& yaml_path);
 
 // Loads (or builds) the named buildings ("willow", "warehouse", "intel", "aces"). progress gets
 // one line per building (may be empty).

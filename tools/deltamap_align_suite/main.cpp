@@ -199,6 +199,6 @@ int main(int argc, char** argv) {
       "\nright: every known cell of the second map within %.0f cells (%.2f m) of its true place; "
       "negatives have no right answer.\n",
       kRightToleranceCells, kRightToleranceCells * kSuiteResolutionM);
-  std::printf("time: generating %.1f s, aligning %.1f s\n", generation_s, alignment_s);
+  std::printf("time: generating %.1f s (wall), aligning %.1f s (CPU)\n", generation_s, alignment_s);
   return 0;
 }

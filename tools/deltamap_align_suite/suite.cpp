@@ -1,6 +1,8 @@
 #include "tools/deltamap_align_suite/suite.h"
 
+#include <time.h>
 #include <algorithm>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -80,11 +82,13 @@ double maxDisplacement(const core::TriStateGrid& second, const core::Pose2& a,
 
 Outcome runTrial(const Trial& trial, const core::MapAligner& aligner) {
   Outcome out;
-  const auto t0 = std::chrono::steady_clock::now();
+  timespec c0{}, c1{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
   core::Result<core::AlignmentResult> r =
       trial.has_prior ? aligner.alignLocal(trial.map, trial.second, trial.prior)
                       : aligner.align(trial.map, trial.second);
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+  out.seconds = static_cast<double>(c1.tv_sec - c0.tv_sec) + 1e-9 * (c1.tv_nsec - c0.tv_nsec);
   if (!r.isOk()) {
     out.error = true;
     out.message = r.status().toString();
@@ -137,7 +141,7 @@ void SuiteTable::add(const Trial& trial, const Outcome& outcome) {
 
 std::string SuiteTable::markdown() const {
   std::string s =
-      "| case | right and accepted | wrong accepted | refused (of them right) | median time |\n"
+      "| case | right and accepted | wrong accepted | refused (of them right) | median CPU time |\n"
       "| --- | --- | --- | --- | --- |\n";
   auto line = [&](const std::string& name, const RowCounts& r, bool negative) {
     char buffer[512];

@@ -34,7 +34,7 @@ struct Outcome {
   bool right = false;       // has_truth only
   double max_error_m = -1;  // largest displacement of a known second-map cell (has_truth)
   double rotation_error_deg = -1;
-  double seconds = 0.0;  // wall time of the alignment
+  double seconds = 0.0;  // CPU time of the alignment (the machine may be shared)
   core::AlignmentResult result;
 };
 

@@ -117,6 +117,16 @@ void runAlign(const AlignArgs& args) {
   if (!result.isOk()) fail(args.b + " against " + args.a + ": " + result.status().message());
   const core::AlignmentResult& r = *result;
 
+  auto hypothesisJson = [](const core::Hypothesis& h) {
+    return "{\"x_m\": " + fixed(h.x_m, 6) + ", \"y_m\": " + fixed(h.y_m, 6) +
+           ", \"theta_rad\": " + fixed(h.theta_rad, 6) +
+           ", \"acceptance\": " + fixed(h.acceptance, 6) +
+           ", \"overlap_cells\": " + std::to_string(h.overlap_cells) +
+           ", \"occupied_agreement\": " + fixed(h.occupied_agreement, 4) +
+           ", \"wall_cells\": " + std::to_string(h.wall_cells) +
+           ", \"score\": " + fixed(h.score, 1) + ", \"significance\": " + fixed(h.significance, 3) +
+           ", \"mirrored\": " + (h.mirrored ? "true" : "false") + "}";
+  };
   if (args.json) {
     std::cout << "{\"x_m\": " << fixed(r.x_m, 6) << ", \"y_m\": " << fixed(r.y_m, 6)
               << ", \"theta_rad\": " << fixed(r.theta_rad, 6)
@@ -127,15 +137,19 @@ void runAlign(const AlignArgs& args) {
               << ", \"occupied_agreement\": " << fixed(r.occupied_agreement, 4)
               << ", \"wall_cells\": "
               << (r.hypotheses.empty() ? 0 : r.hypotheses.front().wall_cells)
+              << ", \"significance\": " << fixed(r.significance, 3)
+              << ", \"significance_required\": " << fixed(r.required_significance, 3)
+              << ", \"regions\": " << r.regions
+              << ", \"contradicted_regions\": " << r.contradicted_regions
+              << ", \"allowed_contradictions\": " << fixed(r.allowed_contradictions, 2)
+              << ", \"separation_tested\": " << (r.separation_tested ? "true" : "false")
+              << ", \"separation\": " << fixed(r.separation, 3)
+              << ", \"separation_required\": " << fixed(r.required_separation, 3)
+              << ", \"rivals_tested\": " << r.rivals_tested << ", \"runner_up\": "
+              << (r.has_runner_up ? hypothesisJson(r.runner_up) : std::string("null"))
               << ", \"reason\": " << jsonString(r.reason) << ", \"hypotheses\": [";
     for (std::size_t i = 0; i < r.hypotheses.size(); ++i) {
-      const core::Hypothesis& h = r.hypotheses[i];
-      std::cout << (i ? ", " : "") << "{\"x_m\": " << fixed(h.x_m, 6)
-                << ", \"y_m\": " << fixed(h.y_m, 6) << ", \"theta_rad\": " << fixed(h.theta_rad, 6)
-                << ", \"acceptance\": " << fixed(h.acceptance, 6)
-                << ", \"overlap_cells\": " << h.overlap_cells
-                << ", \"occupied_agreement\": " << fixed(h.occupied_agreement, 4)
-                << ", \"score\": " << fixed(h.score, 1) << "}";
+      std::cout << (i ? ", " : "") << hypothesisJson(r.hypotheses[i]);
     }
     std::cout << "]}\n";
   } else {
@@ -145,8 +159,22 @@ void runAlign(const AlignArgs& args) {
               << "acceptance index:   " << fixed(r.acceptance, 4) << " over " << r.overlap_cells
               << " cells\n"
               << "occupied agreement: " << fixed(r.occupied_agreement, 3) << "\n"
-              << "decision:           " << r.reason << "\n"
-              << "hypotheses tried:   " << r.hypotheses.size() << "\n";
+              << "significance:       " << fixed(r.significance, 2) << " (needed "
+              << fixed(r.required_significance, 2) << ")\n"
+              << "consistency:        " << r.contradicted_regions << " of " << r.regions
+              << " regions contradict (at most " << fixed(r.allowed_contradictions, 1)
+              << " allowed)\n";
+    if (r.separation_tested) {
+      std::cout << "separation:         " << fixed(r.separation, 2) << " (needed "
+                << fixed(r.required_separation, 2) << ", " << r.rivals_tested
+                << " rivals tested; runner-up x " << fixed(r.runner_up.x_m, 4) << " m, y "
+                << fixed(r.runner_up.y_m, 4) << " m, theta " << fixed(r.runner_up.theta_rad, 5)
+                << " rad)\n";
+    } else {
+      std::cout << "separation:         not tested\n";
+    }
+    std::cout << "decision:           " << r.reason << "\n"
+              << "hypotheses:         " << r.hypotheses.size() << " distinct\n";
   }
   if (!r.accepted) {
     if (!args.out.empty()) {
