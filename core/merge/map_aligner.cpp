@@ -22,10 +22,13 @@ constexpr std::uint8_t kOccupiedCell = static_cast<std::uint8_t>(CellState::kOcc
 // Wall-like points of the second map used for the evidence and the final polish, and the
 // sparser subsample that moves candidates through the pyramid.
 constexpr std::size_t kMaxEvidencePoints = 30000;
+constexpr std::size_t kMaxCoarsePoints = 500;
 constexpr std::size_t kMaxRefinementPoints = 1500;
 constexpr std::size_t kMaxPolishPoints = 8000;
-// Refined candidates whose evidence is computed (the best by field score, distinct).
-constexpr std::size_t kScoredCandidates = 8;
+// Candidates refined on the fine field, and of them those whose evidence is computed (the best
+// by field score, distinct).
+constexpr std::size_t kFineCandidates = 8;
+constexpr std::size_t kScoredCandidates = 6;
 // Known cells of the second map sampled for the chance level and the conflicts: every
 // kSampleStride-th cell in x and y.
 constexpr int kSampleStride = 2;
@@ -195,6 +198,7 @@ struct Scene {
   std::vector<EvidencePoint> points;  // wall-like cells of b (≤ kMaxEvidencePoints)
   std::vector<cv::Point2f> points_all;     // the same, for refinement
   std::vector<cv::Point2f> points_refine;  // a sparser subsample
+  std::vector<cv::Point2f> points_coarse;  // sparser still, for the wide field
   std::vector<cv::Point2f> points_polish;  // a denser one, for the final polish
   std::vector<Sample> samples;             // known cells of b, strided
   int blocks_x = 0, blocks = 0;
@@ -696,6 +700,8 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
         std::max<std::int64_t>(1, total / static_cast<std::int64_t>(kMaxEvidencePoints) + 1);
     const std::int64_t refine_stride =
         std::max<std::int64_t>(1, total / static_cast<std::int64_t>(kMaxRefinementPoints) + 1);
+    const std::int64_t coarse_stride =
+        std::max<std::int64_t>(1, total / static_cast<std::int64_t>(kMaxCoarsePoints) + 1);
     const std::int64_t polish_stride =
         std::max<std::int64_t>(1, total / static_cast<std::int64_t>(kMaxPolishPoints) + 1);
     std::int64_t i = 0;
@@ -710,6 +716,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
           sc.points_all.emplace_back(px, py);
         }
         if (i % refine_stride == 0) sc.points_refine.emplace_back(px, py);
+        if (i % coarse_stride == 0) sc.points_coarse.emplace_back(px, py);
         if (i % polish_stride == 0) sc.points_polish.emplace_back(px, py);
         ++i;
       }
@@ -1007,20 +1014,6 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     candidates = std::move(kept);
   }
   const double sweep_deg = 0.5 * rotation_step_rad / kDegToRad + opt.refine_rotation_step_deg;
-  for (Candidate& cand : candidates) {
-    cand.t = clampToPrior(sc, cand.t);
-    if (f > 1) {
-      cand.t = refine(sc, sc.field_wide, sc.points_refine, opt.refine_iterations, cand.t, sweep_deg,
-                      opt.refine_rotation_step_deg, 0.5 * f, 0.5);
-      cand.t = refine(sc, sc.field_narrow, sc.points_refine, opt.refine_iterations, cand.t, 0.0,
-                      opt.refine_rotation_step_deg, opt.refine_translation_step_cells, 1.0 / 16.0,
-                      &cand.field_score);
-    } else {
-      cand.t = refine(sc, sc.field_narrow, sc.points_refine, opt.refine_iterations, cand.t,
-                      sweep_deg, opt.refine_rotation_step_deg, opt.refine_translation_step_cells,
-                      1.0 / 16.0, &cand.field_score);
-    }
-  }
   auto distinct = [&](const CellTransform& p, const CellTransform& q) {
     return displacementCells(sc, p, q) >= opt.distinct_cells;
   };
@@ -1040,10 +1033,30 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     }
     *list = std::move(kept);
   };
+  auto byField = [](const Candidate& p, const Candidate& q) {
+    return p.field_score > q.field_score;
+  };
+  // Through the pyramid: every verified candidate on the wide field (a sparse sample), the best
+  // distinct ones on the fine field.
+  for (Candidate& cand : candidates) {
+    cand.t = clampToPrior(sc, cand.t);
+    if (f > 1) {
+      cand.t = refine(sc, sc.field_wide, sc.points_coarse, opt.refine_iterations, cand.t, sweep_deg,
+                      opt.refine_rotation_step_deg, 0.5 * f, 0.5, &cand.field_score);
+    } else {
+      cand.field_score = cand.coarse_value;
+    }
+  }
+  std::sort(candidates.begin(), candidates.end(), byField);
+  keepDistinct(&candidates, kFineCandidates);
+  for (Candidate& cand : candidates) {
+    cand.t = refine(sc, sc.field_narrow, sc.points_refine, opt.refine_iterations, cand.t,
+                    f > 1 ? 0.0 : sweep_deg, opt.refine_rotation_step_deg,
+                    opt.refine_translation_step_cells, 1.0 / 16.0, &cand.field_score);
+  }
   // The best distinct ones by field score are polished (the first few on a denser sample) and
   // their evidence computed; the evidence ranks them.
-  std::sort(candidates.begin(), candidates.end(),
-            [](const Candidate& p, const Candidate& q) { return p.field_score > q.field_score; });
+  std::sort(candidates.begin(), candidates.end(), byField);
   keepDistinct(&candidates, kScoredCandidates);
   const int polished = std::min<int>(kPolishedCandidates, static_cast<int>(candidates.size()));
   for (int i = 0; i < polished; ++i) {
@@ -1075,6 +1088,23 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   keepDistinct(&unique, unique.size());
   if (unique.empty()) {
     result.reason = "refused: no translation candidate (no occupied overlap in the search region)";
+    return result;
+  }
+  // The answer is the best rigid (unmirrored) candidate, first; mirrored ones only compete
+  // through the handedness test below (a symmetric map fits both ways equally well).
+  std::stable_partition(unique.begin(), unique.end(),
+                        [](const Candidate& c) { return !c.t.mirror; });
+  const Candidate* mirrored_best = nullptr;
+  for (const Candidate& c : unique) {
+    if (c.t.mirror && (mirrored_best == nullptr || c.ev.score > mirrored_best->ev.score)) {
+      mirrored_best = &c;
+    }
+  }
+  if (unique.front().t.mirror) {
+    result.hypotheses.clear();
+    result.reason =
+        "refused: the second map fits only mirrored (are its axes flipped, e.g. "
+        "image rows saved bottom-up?)";
     return result;
   }
 
@@ -1144,7 +1174,8 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   const bool test_separation = !prior_kept;
   if (test_separation) {
     for (std::size_t i = 1; i < unique.size(); ++i) {
-      consider(unique[i].t, unique[i].ev, unique[i].raw, static_cast<int>(i));
+      if (!unique[i].t.mirror)
+        consider(unique[i].t, unique[i].ev, unique[i].raw, static_cast<int>(i));
     }
     for (int k = 0; k < 10; ++k) {
       CellTransform t = top.t;
@@ -1172,10 +1203,21 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     }
   }
 
-  if (best.mirrored) {
-    result.reason =
-        "refused: the second map fits best mirrored, which no rigid transform does (are its "
-        "axes flipped, e.g. image rows saved bottom-up?)";
+  // Handedness: the best mirrored candidate against the best rigid one, by their evidence
+  // (z of the difference of the two block sums); a map that fits clearly better mirrored has
+  // its axes flipped, or is another building.
+  double handedness_z = 0.0;
+  if (mirrored_best != nullptr) {
+    double q = 0.0;
+    for (const float e : top.blocks) q += static_cast<double>(e) * e;
+    for (const float e : mirrored_best->blocks) q += static_cast<double>(e) * e;
+    if (q > 0.0) handedness_z = (mirrored_best->ev.score - top.ev.score) / std::sqrt(q);
+  }
+  if (handedness_z >= result.required_separation) {
+    result.reason = formatReason(
+        "refused: the second map fits better mirrored (by %.1f sigma), which no rigid transform "
+        "does (are its axes flipped, e.g. image rows saved bottom-up?)",
+        handedness_z);
   } else if (best.overlap_cells < opt.min_overlap_cells) {
     result.reason = formatReason("refused: overlap %lld cells < minimum %lld",
                                  static_cast<long long>(best.overlap_cells),

@@ -406,7 +406,8 @@ struct Patch {
 // A Δ-map-sized patch of `building`: a square of 8-12 m around a free place, what a laser sees
 // from 1-3 poses there after goods were moved and clutter put down, in a frame of its own
 // (rotated anywhere), speckled. Places whose view holds too little structure are redrawn.
-core::Result<Patch> makePatch(const Building& building, Rng* rng, const GeneratorOptions& o) {
+core::Result<Patch> makePatch(const Building& building, Rng* rng, const GeneratorOptions& o,
+                              bool laser_view) {
   const TriStateGrid& map = building.map;
   const double res = map.geometry.resolution();
   const std::vector<CellIndex>& places = building.robot_places;
@@ -433,7 +434,7 @@ core::Result<Patch> makePatch(const Building& building, Rng* rng, const Generato
       poses.emplace_back(std::floor(qx) + 0.5, std::floor(qy) + 0.5);
       ++k;
     }
-    const TriStateGrid seen = laserView(source, poses, o.laser_range_m);
+    const TriStateGrid seen = laser_view ? laserView(source, poses, o.laser_range_m) : source;
     double px, py;
     map.geometry.gridToWorld(c.cx + 0.5, c.cy + 0.5, &px, &py);
     const GridGeometry g = secondGeometry(rng, side_m, side_m, res);
@@ -450,10 +451,11 @@ core::Result<Patch> makePatch(const Building& building, Rng* rng, const Generato
     patch.side_m = side_m;
     char buffer[256];
     std::snprintf(buffer, sizeof(buffer),
-                  "%s patch %.1f m at (%.2f, %.2f) m, %zu poses, rotation %.1f deg, speckle "
+                  "%s %s %.1f m at (%.2f, %.2f) m, %zu poses, rotation %.1f deg, speckle "
                   "%.3f, goods -%d/+%d, clutter %.2f/m2",
-                  building.name.c_str(), side_m, px, py, poses.size(), psi / kDegToRad, p,
-                  goods.first, goods.second, clutter);
+                  building.name.c_str(), laser_view ? "laser-view patch" : "square patch", side_m,
+                  px, py, laser_view ? poses.size() : 0, psi / kDegToRad, p, goods.first,
+                  goods.second, clutter);
     patch.detail = buffer;
     return patch;
   }
@@ -655,6 +657,10 @@ const char* caseKindName(CaseKind kind) {
       return "patches, no prior";
     case CaseKind::kNegative:
       return "negatives";
+    case CaseKind::kViewWithPrior:
+      return "laser-view patches, prior within +-0.5 m / +-5 deg";
+    case CaseKind::kViewNoPrior:
+      return "laser-view patches, no prior";
   }
   return "?";
 }
@@ -720,14 +726,17 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
       break;
     }
     case CaseKind::kPatchWithPrior:
-    case CaseKind::kPatchNoPrior: {
-      core::Result<Patch> p = makePatch(b, &rng, options);
+    case CaseKind::kPatchNoPrior:
+    case CaseKind::kViewWithPrior:
+    case CaseKind::kViewNoPrior: {
+      const bool view = kind == CaseKind::kViewWithPrior || kind == CaseKind::kViewNoPrior;
+      core::Result<Patch> p = makePatch(b, &rng, options, view);
       if (!p.isOk()) return p.status();
       t.second = std::move(p->grid);
       t.has_truth = true;
       t.truth = p->truth;
       t.detail = p->detail;
-      if (kind == CaseKind::kPatchWithPrior) {
+      if (kind == CaseKind::kPatchWithPrior || kind == CaseKind::kViewWithPrior) {
         const double ex = uniform(&rng, -options.prior_error_m, options.prior_error_m);
         const double ey = uniform(&rng, -options.prior_error_m, options.prior_error_m);
         const double et =
@@ -765,7 +774,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
         }
         case NegativeKind::kOtherBuildingPatch: {
           const Building& o = other();
-          core::Result<Patch> p = makePatch(o, &rng, options);
+          core::Result<Patch> p = makePatch(o, &rng, options, false);
           if (!p.isOk()) return p.status();
           double qx, qy;
           if (!otherPlace(b, &rng, 1e9, 1e9, 0.0, &qx, &qy)) {
@@ -786,7 +795,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
           break;
         }
         case NegativeKind::kElsewhereGlobal: {
-          core::Result<Patch> p = makePatch(b, &rng, options);
+          core::Result<Patch> p = makePatch(b, &rng, options, false);
           if (!p.isOk()) return p.status();
           // Erase the patch's place from the first map (its footprint + 1 m).
           const double res = t.map.geometry.resolution();
@@ -802,7 +811,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
           break;
         }
         case NegativeKind::kElsewherePrior: {
-          core::Result<Patch> p = makePatch(b, &rng, options);
+          core::Result<Patch> p = makePatch(b, &rng, options, false);
           if (!p.isOk()) return p.status();
           double qx, qy;
           if (!otherPlace(b, &rng, p->px, p->py, 6.0, &qx, &qy)) {

@@ -63,9 +63,18 @@ core::Result<std::vector<Building>> loadBuildings(
     const BuildingSources& sources, const std::vector<std::string>& names,
     const std::function<void(const std::string&)>& progress);
 
-// The four cases of the issue's table.
-enum class CaseKind { kWholeMap = 0, kPatchWithPrior = 1, kPatchNoPrior = 2, kNegative = 3 };
-constexpr int kCaseKinds = 4;
+// The four cases of the issue's table (patches are squares of the map, as the issue has
+// them), and two harder ones beyond it: patches that hold only what a laser sees from 1-3
+// poses in the square (a Δ-map in a corridor is then a corridor).
+enum class CaseKind {
+  kWholeMap = 0,
+  kPatchWithPrior = 1,
+  kPatchNoPrior = 2,
+  kNegative = 3,
+  kViewWithPrior = 4,
+  kViewNoPrior = 5,
+};
+constexpr int kCaseKinds = 6;
 const char* caseKindName(CaseKind kind);
 
 // Negatives: pairs without a right answer; any acceptance is wrong.
@@ -106,9 +115,11 @@ struct GeneratorOptions {
   double min_patch_m = 8.0, max_patch_m = 12.0;   // Δ-map patch side
   double prior_error_m = 0.5;                     // prior off by up to ± this per axis...
   double prior_error_deg = 5.0;                   // ...and ± this
-  double prior_search_radius_m = 1.0;  // the search around the prior (deltamap-map defaults)
-  double prior_search_angle_deg = 10.0;
-  double laser_range_m = 8.0;  // patches are what a laser sees from 1-3 poses (LMS200 ~8 m)
+  // The search around the prior: its error bounds (±0.5 m per axis is up to 0.71 m) plus a
+  // margin.
+  double prior_search_radius_m = 0.8;
+  double prior_search_angle_deg = 6.0;
+  double laser_range_m = 8.0;  // laser-view patches: what a laser sees from 1-3 poses (~8 m)
 };
 
 // The trial of `index` in a suite whose first trial has seed `base_seed`: its case, building and

@@ -359,6 +359,102 @@ TEST(MapAlignerTest, PriorMarginMustBeFiniteAndNonNegative) {
   EXPECT_TRUE(aligner.alignLocal(map, delta, zero).isOk());
 }
 
+TEST(MapAlignerTest, DecisionReportsSignificanceAndRunnerUp) {
+  const GridGeometry g = GridGeometry::create({}, kRes, 150, 150).value();
+  const Pose2 truth = placeCentre(g, 6.0, 5.0, 0.4);
+  const Case c = makeCase(61, {}, 150, 150, truth, 0.01);
+  const Result<AlignmentResult> r = MapAligner(MapAlignerOptions{}).align(c.map, c.second);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  expectAligned(c, *r);
+  // The evidence behind the acceptance is reported, and it is what the decision needed.
+  EXPECT_GE(r->significance, r->required_significance);
+  EXPECT_NEAR(r->required_significance, normalUpperQuantile(1e-3), 1e-9);
+  ASSERT_TRUE(r->separation_tested);
+  ASSERT_TRUE(r->has_runner_up);
+  EXPECT_GE(r->separation, r->required_separation);
+  EXPECT_GT(r->rivals_tested, 10);  // the other candidates plus 10 local rivals
+  EXPECT_LE(r->contradicted_regions, r->allowed_contradictions);
+  EXPECT_GT(r->regions, 0);
+  // The runner-up is a distinct transform, and scores below the best.
+  double cx, cy, trans_m, rot_rad;
+  centreOf(c.second, &cx, &cy);
+  poseError(r->runner_up.transform(), r->transform(), cx, cy, &trans_m, &rot_rad);
+  EXPECT_TRUE(trans_m >= 2.9 * kRes || rot_rad > 0.0) << trans_m;
+  EXPECT_LT(r->runner_up.score, r->hypotheses.front().score);
+}
+
+TEST(MapAlignerTest, StricterFalseAcceptProbabilityNeedsMoreEvidence) {
+  MapAlignerOptions loose, strict;
+  loose.false_accept_probability = 1e-2;
+  strict.false_accept_probability = 1e-6;
+  const GridGeometry g = GridGeometry::create({}, kRes, 120, 120).value();
+  const Case c = makeCase(67, {}, 120, 120, placeCentre(g, 5.0, 6.0, -0.3), 0.01);
+  const Result<AlignmentResult> a = MapAligner(loose).align(c.map, c.second);
+  const Result<AlignmentResult> b = MapAligner(strict).align(c.map, c.second);
+  ASSERT_TRUE(a.isOk() && b.isOk());
+  EXPECT_LT(a->required_significance, b->required_significance);
+  EXPECT_LT(a->required_separation, b->required_separation);
+  EXPECT_NEAR(b->required_separation, normalUpperQuantile(0.5e-6), 1e-9);
+  MapAlignerOptions bad;
+  bad.false_accept_probability = 0.0;
+  EXPECT_FALSE(bad.validate().isOk());
+}
+
+TEST(MapAlignerTest, NormalUpperQuantileMatchesTables) {
+  EXPECT_NEAR(normalUpperQuantile(0.5), 0.0, 1e-9);
+  EXPECT_NEAR(normalUpperQuantile(0.025), 1.959964, 1e-5);
+  EXPECT_NEAR(normalUpperQuantile(1e-3), 3.090232, 1e-5);
+  EXPECT_NEAR(normalUpperQuantile(1e-9), 5.997807, 1e-5);
+  EXPECT_GT(normalUpperQuantile(1e-12), normalUpperQuantile(1e-9));
+}
+
+TEST(MapAlignerTest, RefusesAMirroredMap) {
+  // The same warehouse seen by a map whose x axis is flipped: parts of it fit a rigid overlay,
+  // but it fits best mirrored, and that is never a merge.
+  const TriStateGrid map = makeWarehouse(220, 200, kRes, 71);
+  TriStateGrid mirrored = map;
+  const int w = map.geometry.width();
+  for (int y = 0; y < map.geometry.height(); ++y) {
+    for (int x = 0; x < w; ++x) {
+      mirrored.cells[static_cast<std::size_t>(y) * w + x] =
+          map.cells[static_cast<std::size_t>(y) * w + (w - 1 - x)];
+    }
+  }
+  const GridGeometry g = GridGeometry::create({}, kRes, 200, 190).value();
+  const TriStateGrid second = resample(mirrored, g, placeCentre(g, 5.5, 5.0, 0.3));
+  const Result<AlignmentResult> r = MapAligner(MapAlignerOptions{}).align(map, second);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  EXPECT_FALSE(r->accepted) << r->reason;
+  ASSERT_FALSE(r->hypotheses.empty());
+  EXPECT_FALSE(r->hypotheses.front().mirrored);  // the answer is always a rigid transform
+  bool mirrored_listed = false;
+  for (const Hypothesis& h : r->hypotheses) mirrored_listed |= h.mirrored;
+  EXPECT_TRUE(mirrored_listed);
+  EXPECT_NE(r->reason.find("mirrored"), std::string::npos) << r->reason;
+  // The unmirrored map is accepted (the test above is not refusing everything).
+  const TriStateGrid plain = resample(map, g, placeCentre(g, 5.5, 5.0, 0.3));
+  const Result<AlignmentResult> ok = MapAligner(MapAlignerOptions{}).align(map, plain);
+  ASSERT_TRUE(ok.isOk());
+  EXPECT_TRUE(ok->accepted) << ok->reason;
+  EXPECT_FALSE(ok->hypotheses.front().mirrored);
+}
+
+TEST(MapAlignerTest, CorridorWithoutFeaturesIsRefusedAsAmbiguous) {
+  // A plain corridor (no posts): a crop fits anywhere along it. Searched globally, the
+  // separation test finds a rival shifted along the corridor that explains as much.
+  TriStateGrid corridor = makeGrid({}, kRes, 400, 80, kUnk);
+  testing::fillRect(&corridor, 0, 18, 400, 20, testing::kOcc);
+  testing::fillRect(&corridor, 0, 20, 400, 60, kFree);
+  testing::fillRect(&corridor, 0, 60, 400, 62, testing::kOcc);
+  const TriStateGrid crop = cropOf(corridor, 6.0, 0.5, 120, 60);
+  const Result<AlignmentResult> r = MapAligner(MapAlignerOptions{}).align(corridor, crop);
+  ASSERT_TRUE(r.isOk()) << r.status().toString();
+  EXPECT_FALSE(r->accepted) << r->reason;
+  EXPECT_NE(r->reason.find("ambiguous"), std::string::npos) << r->reason;
+  EXPECT_TRUE(r->separation_tested);
+  EXPECT_LT(r->separation, r->required_separation);
+}
+
 TEST(TransformedAgreementTest, CountsKnownOverlapOnly) {
   const TriStateGrid map = makeWarehouse(100, 100, kRes, 9);
   const Result<TransformedAgreement> same = transformedAgreement(map, map, Pose2{});
