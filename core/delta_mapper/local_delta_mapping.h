@@ -16,9 +16,10 @@
 
 namespace deltamap::core {
 
-// The aligner gate for Δ-maps: a Δ-map disagrees with the old map wherever the environment
-// changed, so its acceptance index is lower than a whole-map merge's; the search is local
-// (bounded by the pose prior), and the wall-agreement gate still refuses a wrong overlay.
+// The aligner for Δ-maps: the same calibrated decision as every other alignment
+// (MapAlignerOptions: significance against chance, consistency, separation from rivals unless
+// the prior is kept). A Δ-map disagrees with the old map wherever the environment changed, so
+// the acceptance-index floor stays at 0.6; the search is local (bounded by the pose prior).
 inline MapAlignerOptions deltaMappingAlignerOptions() {
   MapAlignerOptions o;
   o.min_acceptance = 0.6;

@@ -1074,11 +1074,16 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     Candidate at_prior;
     at_prior.t = sc.prior;
     at_prior.ev = computeEvidence(sc, at_prior.t, &at_prior.blocks, &at_prior.raw);
+    // Beaten only by a distinct candidate that scores prior_margin more and explains more
+    // blocks than the prior by the separation test's sign test: a few cells of changed
+    // structure falling on other walls do not move a well-localised Δ-map.
     const bool beaten = !candidates.empty() &&
                         displacementCells(sc, candidates.front().t, at_prior.t) >= 1.0 &&
                         candidates.front().ev.score > 0.0 &&
                         candidates.front().ev.score >
-                            (1.0 + prior->prior_margin) * std::max(0.0, at_prior.ev.score);
+                            (1.0 + prior->prior_margin) * std::max(0.0, at_prior.ev.score) &&
+                        pairedZ(candidates.front().raw, at_prior.raw) >=
+                            normalUpperQuantile(0.5 * opt.false_accept_probability);
     if (!beaten && at_prior.ev.score > 0.0) {
       candidates.insert(candidates.begin(), std::move(at_prior));
       prior_kept = true;

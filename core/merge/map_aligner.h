@@ -118,10 +118,12 @@ struct AlignmentPrior {
   double search_radius_m = 1.0;   // translation of the second map's centre searched within this
   double search_angle_rad = 0.1;  // rotation searched within ± this
   // The prior is itself a candidate; a distinct candidate replaces it only when its score
-  // exceeds the prior's by this fraction. A well-localised robot's Δ-map is already in place,
-  // and a corridor or a changed area scores shifted overlays almost as well: without a
-  // preference the search snaps by a few cells. 0: no preference. When the prior is kept the
-  // separation test does not apply (the prior disambiguates); the significance test does.
+  // exceeds the prior's by this fraction and it explains more blocks than the prior by the
+  // separation test (sign test at MapAlignerOptions::false_accept_probability). A well-localised
+  // robot's Δ-map is already in place, and a corridor or a changed area scores shifted overlays
+  // almost as well: without a preference the search snaps by a few cells. 0: no preference. When
+  // the prior is kept the separation test does not apply (the prior disambiguates); the
+  // significance test does.
   double prior_margin = 0.0;
 };
 

@@ -86,6 +86,7 @@ void visitDeltaMapperOptions(V& v, core::DeltaMapperOptions* o) {
     s.value("max_changed_structure_fraction", &o->local.max_changed_structure_fraction, 0.0, 1.0);
     s.value("min_removal_depth_m", &o->local.min_removal_depth_m, 0.0, 5.0);
     s.value("min_acceptance", &o->local.aligner.min_acceptance, 0.0, 1.0);
+    s.value("false_accept_probability", &o->local.aligner.false_accept_probability, 1e-12, 0.5);
     s.value("min_overlap_cells", &o->local.aligner.min_overlap_cells, 0, 1e12);
     s.value("graph_anchor_sigma_m", &o->local.graph.anchor_sigma_m, 1e-6, 100.0);
     s.value("graph_anchor_sigma_rad", &o->local.graph.anchor_sigma_rad, 1e-6, 10.0);
