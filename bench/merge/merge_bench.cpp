@@ -1,15 +1,22 @@
 // Map merge benchmarks: aligning a Δ-map window against a 700 x 700 map at 5 cm (local with a
-// pose prior, and global), merging it, and a whole-map team merge.
+// pose prior, and global), merging it, a whole-map team merge, and the alignment suite's
+// trials on the real 1165 x 945 willow-full-0.05 office (issue #13): a whole-map pair and a
+// Δ-map patch with a prior.
 
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "core/merge/delta_merge.h"
 #include "core/merge/map_aligner.h"
 #include "core/merge/team_merge.h"
 #include "tests/core/merge/merge_test_maps.h"
+#include "tools/deltamap_align_suite/generator.h"
+#include "tools/deltamap_align_suite/suite.h"
 
 namespace deltamap::core {
 namespace {
@@ -125,6 +132,65 @@ void BM_TeamMergeWholeMap(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_TeamMergeWholeMap)->Unit(benchmark::kMillisecond);
+
+// The willow office as the alignment suite loads it (once).
+const std::vector<tools::align_suite::Building>* willow() {
+  static const std::vector<tools::align_suite::Building>* buildings = [] {
+    const char* env = std::getenv("DELTAMAP_SHARED_DIR");
+    tools::align_suite::BuildingSources sources =
+        tools::align_suite::BuildingSources::fromSharedDir(env != nullptr ? env
+                                                                          : DELTAMAP_SHARED_DIR);
+    auto b = tools::align_suite::loadBuildings(sources, {"willow"}, nullptr);
+    return b.isOk() ? new std::vector<tools::align_suite::Building>(std::move(b).value()) : nullptr;
+  }();
+  return buildings;
+}
+
+// Aligns suite trials of one kind on willow (four seeds in turn): CPU time per alignment, and
+// how many were right and accepted.
+void alignSuiteTrials(benchmark::State& state, tools::align_suite::CaseKind kind) {
+  if (willow() == nullptr) {
+    state.SkipWithError("cannot load willow-full-0.05 (set DELTAMAP_SHARED_DIR)");
+    return;
+  }
+  std::vector<tools::align_suite::Trial> trials;
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    auto t = tools::align_suite::generateTrialOfKind(*willow(), 0, kind,
+                                                     tools::align_suite::NegativeKind::kNoise, 0,
+                                                     seed, tools::align_suite::GeneratorOptions{});
+    if (!t.isOk()) {
+      state.SkipWithError(t.status().message().c_str());
+      return;
+    }
+    trials.push_back(std::move(t).value());
+  }
+  const MapAligner aligner(MapAlignerOptions{});
+  int runs = 0, right = 0;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const tools::align_suite::Outcome o =
+        tools::align_suite::runTrial(trials[i++ % trials.size()], aligner);
+    ++runs;
+    right += o.accepted && o.right;
+  }
+  state.counters["right_accepted"] = runs > 0 ? static_cast<double>(right) / runs : 0.0;
+  state.counters["map_cells"] = static_cast<double>(trials.front().map.cells.size());
+}
+
+void BM_WillowWholeMap(benchmark::State& state) {
+  alignSuiteTrials(state, tools::align_suite::CaseKind::kWholeMap);
+}
+BENCHMARK(BM_WillowWholeMap)->Unit(benchmark::kMillisecond);
+
+void BM_WillowPatchWithPrior(benchmark::State& state) {
+  alignSuiteTrials(state, tools::align_suite::CaseKind::kPatchWithPrior);
+}
+BENCHMARK(BM_WillowPatchWithPrior)->Unit(benchmark::kMillisecond);
+
+void BM_WillowPatchNoPrior(benchmark::State& state) {
+  alignSuiteTrials(state, tools::align_suite::CaseKind::kPatchNoPrior);
+}
+BENCHMARK(BM_WillowPatchNoPrior)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace deltamap::core

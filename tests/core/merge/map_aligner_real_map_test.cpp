@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <random>
@@ -29,7 +30,10 @@ constexpr double kRes = 0.05;
 // Minimal binary PGM (P5, maxval 255) reader with map_server's trinary thresholds
 // (occupied_thresh 0.65, free_thresh 0.196, negate 0); image row 0 is the top of the map.
 bool loadWillow(TriStateGrid* out) {
-  std::ifstream in(DELTAMAP_SHARED_DIR "/data/maps/willow-full-0.05/willow-full-0.05.pgm",
+  // $DELTAMAP_SHARED_DIR when set (a worktree away from the shared folder), else beside the tree.
+  const char* env = std::getenv("DELTAMAP_SHARED_DIR");
+  std::ifstream in(std::string(env != nullptr ? env : DELTAMAP_SHARED_DIR) +
+                       "/data/maps/willow-full-0.05/willow-full-0.05.pgm",
                    std::ios::binary);
   if (!in) return false;
   const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

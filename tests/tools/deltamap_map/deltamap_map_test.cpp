@@ -2,10 +2,13 @@
 #include <stdlib.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <string>
 
 #include "hal/files/png_codec.h"
@@ -14,7 +17,13 @@
 namespace {
 
 const std::string kBinary = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-map";
-const std::string kMaps = std::string(DELTAMAP_SHARED_DIR) + "/data/maps";
+// The shared data folder: $DELTAMAP_SHARED_DIR when set (a worktree away from it), else the
+// one beside the source tree.
+std::string sharedDir() {
+  const char* env = std::getenv("DELTAMAP_SHARED_DIR");
+  return env != nullptr ? env : DELTAMAP_SHARED_DIR;
+}
+const std::string kMaps = sharedDir() + "/data/maps";
 const std::string kWarehouse = kMaps + "/aws-small-warehouse-002/map.yaml";
 const std::string kWillow = kMaps + "/willow-full-0.05/willow-full-0.05.yaml";
 
@@ -63,6 +72,95 @@ int lineCount(const std::string& s) {
   int n = 0;
   for (char c : s) n += c == '\n';
   return n;
+}
+
+// A side x side crop of `src` seen through T_src_b (B world -> src world, nearest neighbour).
+deltamap::core::ProbabilityGrid crop(const deltamap::core::ProbabilityGrid& src,
+                                     const deltamap::core::Pose2& T_src_b, int side) {
+  deltamap::core::ProbabilityGrid out;
+  out.geometry =
+      deltamap::core::GridGeometry::create({}, src.geometry.resolution(), side, side).value();
+  out.cells.assign(static_cast<std::size_t>(side) * side, -1);
+  for (int y = 0; y < side; ++y) {
+    for (int x = 0; x < side; ++x) {
+      double wx, wy, sx, sy;
+      out.geometry.cellCenter({x, y}, &wx, &wy);
+      T_src_b.transformPoint(wx, wy, &sx, &sy);
+      const deltamap::core::CellIndex c = src.geometry.worldToCell(sx, sy);
+      if (!src.geometry.contains(c)) continue;
+      out.cells[static_cast<std::size_t>(y) * side + x] =
+          src.cells[static_cast<std::size_t>(src.geometry.linear(c))];
+    }
+  }
+  return out;
+}
+
+double jsonNumber(const std::string& text, const std::string& key) {
+  const std::size_t at = text.find("\"" + key + "\": ");
+  return at == std::string::npos ? std::nan("") : std::stod(text.substr(at + key.size() + 4));
+}
+
+TEST(DeltamapMapToolTest, AlignJsonReportsTheDecisionAndItsEvidence) {
+  TempDir dir;
+  auto willow = deltamap::hal::loadRosMap(kWillow);
+  ASSERT_TRUE(willow.isOk()) << willow.status().toString();
+  // B: a 15 m square of the office, rotated by 20 degrees, in a frame of its own.
+  const deltamap::core::Pose2 truth =
+      deltamap::core::Pose2{30.0, 24.0, 0.349}.compose(deltamap::core::Pose2{-7.5, -7.5, 0.0});
+  ASSERT_TRUE(deltamap::hal::saveRosMap(dir.file("b.yaml"), crop(*willow, truth, 300)).isOk());
+  const ToolRun r = run(dir, "align --json " + q(kWillow) + " " + q(dir.file("b.yaml")));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(lineCount(r.out), 1);
+  EXPECT_NE(r.out.find("\"accepted\": true"), std::string::npos) << r.out;
+  // The transform, at the crop's centre.
+  const deltamap::core::Pose2 found{jsonNumber(r.out, "x_m"), jsonNumber(r.out, "y_m"),
+                                    jsonNumber(r.out, "theta_rad")};
+  double fx, fy, tx, ty;
+  found.transformPoint(7.5, 7.5, &fx, &fy);
+  truth.transformPoint(7.5, 7.5, &tx, &ty);
+  EXPECT_LT(std::hypot(fx - tx, fy - ty), 0.1) << r.out;
+  EXPECT_LT(std::abs(found.theta_rad - truth.theta_rad), 0.01) << r.out;
+  // The calibrated decision's evidence: significance against chance, the separation from the
+  // runner-up, the consistency count, each beside what it needed.
+  EXPECT_GE(jsonNumber(r.out, "significance"), jsonNumber(r.out, "significance_required"));
+  EXPECT_NEAR(jsonNumber(r.out, "significance_required"), 3.090, 0.001) << r.out;
+  EXPECT_NE(r.out.find("\"separation_tested\": true"), std::string::npos) << r.out;
+  EXPECT_GE(jsonNumber(r.out, "separation"), jsonNumber(r.out, "separation_required"));
+  EXPECT_LE(jsonNumber(r.out, "contradicted_regions"), jsonNumber(r.out, "allowed_contradictions"));
+  EXPECT_NE(r.out.find("\"runner_up\": {\"x_m\": "), std::string::npos) << r.out;
+  EXPECT_GT(jsonNumber(r.out, "rivals_tested"), 0);
+  // The human-readable form says the same.
+  const ToolRun text = run(dir, "align " + q(kWillow) + " " + q(dir.file("b.yaml")));
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("significance:"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("separation:"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("decision:           accepted"), std::string::npos) << text.out;
+}
+
+TEST(DeltamapMapToolTest, AlignRefusesNoiseWithExitCodeTwo) {
+  TempDir dir;
+  // Random walls over free space, at the office's resolution.
+  deltamap::core::ProbabilityGrid noise;
+  noise.geometry = deltamap::core::GridGeometry::create({}, 0.05, 200, 200).value();
+  noise.cells.assign(200 * 200, 0);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> cell(0, 199), length(10, 60), dir4(0, 3);
+  for (int i = 0; i < 60; ++i) {
+    int x = cell(rng), y = cell(rng);
+    const int d = dir4(rng), n = length(rng);
+    for (int k = 0; k < n && x >= 0 && y >= 0 && x < 200 && y < 200; ++k) {
+      noise.cells[static_cast<std::size_t>(y) * 200 + x] = 100;
+      x += d == 0 ? 1 : d == 1 ? -1 : 0;
+      y += d == 2 ? 1 : d == 3 ? -1 : 0;
+    }
+  }
+  ASSERT_TRUE(deltamap::hal::saveRosMap(dir.file("noise.yaml"), noise).isOk());
+  const ToolRun r = run(dir, "align --json " + q(kWillow) + " " + q(dir.file("noise.yaml")) +
+                                 " --out " + q(dir.file("merged.yaml")));
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.out.find("\"accepted\": false"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"reason\": \"refused: "), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("merged.yaml")));
 }
 
 TEST(DeltamapMapToolTest, InfoOnTheWarehouseMap) {
