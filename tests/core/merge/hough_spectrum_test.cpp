@@ -102,6 +102,38 @@ TEST(HoughSpectrumTest, RefusesEmptyAndMalformedInput) {
   EXPECT_FALSE(HoughSpectrum::compute(g, CellWindow{200, 200, 300, 300}, 180).isOk());
 }
 
+TEST(HoughSpectrumTest, PointsGiveTheGridsSpectrumAndMirroringReflectsIt) {
+  const TriStateGrid g = drawScene(160, 0.3, 0, 0);
+  const Result<HoughSpectrum> from_grid = HoughSpectrum::compute(g, 180);
+  ASSERT_TRUE(from_grid.isOk());
+  std::vector<float> xs, ys, mirrored_xs;
+  for (int y = 0; y < 160; ++y) {
+    for (int x = 0; x < 160; ++x) {
+      if (g.cells[static_cast<std::size_t>(y) * 160 + x] != kOcc) continue;
+      xs.push_back(static_cast<float>(x + 0.5 - 80.0));
+      ys.push_back(static_cast<float>(y + 0.5 - 80.0));
+      mirrored_xs.push_back(-xs.back());
+    }
+  }
+  const double half_diagonal = 0.5 * std::hypot(160.0, 160.0);
+  const Result<HoughSpectrum> from_points = HoughSpectrum::fromPoints(xs, ys, half_diagonal, 180);
+  ASSERT_TRUE(from_points.isOk()) << from_points.status().toString();
+  ASSERT_EQ(from_points->bins(), 180);
+  for (int k = 0; k < 180; ++k) {
+    EXPECT_NEAR(from_points->values()[k], from_grid->values()[k], 1e-12) << k;
+  }
+  // x -> -x reflects directions, θ -> π − θ: bin k goes to bin (180 − k) mod 180 (up to the
+  // ρ binning, which is not mirror-symmetric by half a cell).
+  const Result<HoughSpectrum> mirrored =
+      HoughSpectrum::fromPoints(mirrored_xs, ys, half_diagonal, 180);
+  ASSERT_TRUE(mirrored.isOk());
+  const int peak = argmax(from_grid->values());
+  EXPECT_EQ(argmax(mirrored->values()), (180 - peak) % 180);
+  EXPECT_FALSE(HoughSpectrum::fromPoints({}, {}, 10.0, 180).isOk());
+  EXPECT_FALSE(HoughSpectrum::fromPoints(xs, {}, half_diagonal, 180).isOk());
+  EXPECT_FALSE(HoughSpectrum::fromPoints(xs, ys, half_diagonal, 2).isOk());
+}
+
 TEST(CircularCrossCorrelationTest, PeaksAtShift) {
   std::vector<double> a(36, 0.0);
   a[3] = 1.0;
