@@ -44,7 +44,8 @@ test-release: build
 # ASan+UBSan over the parsers, codecs, drivers and core (the default set keeps `make test` well
 # under 30 minutes on 2 cores); `make test-asan ASAN_TARGETS=all` builds and runs everything.
 ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_test \
-  delta_merge_test team_merge_test hough_spectrum_test map_aligner_test lms200_test hal_p2os_test serial_test hal_files_test \
+  delta_merge_test team_merge_test hough_spectrum_test map_aligner_test lms200_test \
+  hal_p2os_test serial_test hal_files_test \
   hal_carmen_test checked_decode_test tile_batch_test lcmtypes_test daemon_config_test \
   fuzz_replay_test
 test-asan: deps
