@@ -344,16 +344,29 @@ double allowedContradictions(int regions, double alpha) {
   return n * p + normalUpperQuantile(alpha) * std::sqrt(n * p * (1.0 - p)) + 0.5;
 }
 
-// Sign test of a over b over blocks: blocks where a explains more (hits minus conflicts) vote
-// for a, those where b does for b, ties do not vote; (n_a − n_b) / √(n_a + n_b), 0 without votes.
+// Wilcoxon signed-rank test of a over b over blocks: the blocks where the two explain a
+// different number of cells (hits minus conflicts, by more than half a cell) vote for the one
+// that explains more, weighted by the rank of the difference (ties share their mean rank);
+// W / √(n (n + 1) (2n + 1) / 6), standard normal when neither explains more. 0 without votes.
 double pairedZ(const std::vector<float>& a, const std::vector<float>& b) {
-  int for_a = 0, for_b = 0;
+  std::vector<float> d;
   for (std::size_t k = 0; k < a.size() && k < b.size(); ++k) {
-    const float d = a[k] - b[k];
-    for_a += d > 0.5f;
-    for_b += d < -0.5f;
+    const float diff = a[k] - b[k];
+    if (std::abs(diff) > 0.5f) d.push_back(diff);
   }
-  return for_a + for_b > 0 ? (for_a - for_b) / std::sqrt(static_cast<double>(for_a + for_b)) : 0.0;
+  const std::size_t n = d.size();
+  if (n == 0) return 0.0;
+  std::sort(d.begin(), d.end(), [](float p, float q) { return std::abs(p) < std::abs(q); });
+  double w = 0.0;
+  for (std::size_t i = 0; i < n;) {
+    std::size_t j = i;
+    while (j < n && std::abs(d[j]) == std::abs(d[i])) ++j;
+    const double rank = 0.5 * static_cast<double>(i + 1 + j);  // mean of ranks i+1 .. j
+    for (std::size_t k = i; k < j; ++k) w += d[k] > 0.0f ? rank : -rank;
+    i = j;
+  }
+  const double nn = static_cast<double>(n);
+  return w / std::sqrt(nn * (nn + 1.0) * (2.0 * nn + 1.0) / 6.0);
 }
 
 // Hill climbing on a likelihood field from a start transform: a sweep of ±sweep_deg first (the
@@ -1075,7 +1088,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     at_prior.t = sc.prior;
     at_prior.ev = computeEvidence(sc, at_prior.t, &at_prior.blocks, &at_prior.raw);
     // Beaten only by a distinct candidate that scores prior_margin more and explains more
-    // blocks than the prior by the separation test's sign test: a few cells of changed
+    // blocks than the prior by the separation test's signed-rank test: a few cells of changed
     // structure falling on other walls do not move a well-localised Δ-map.
     const bool beaten = !candidates.empty() &&
                         displacementCells(sc, candidates.front().t, at_prior.t) >= 1.0 &&

@@ -36,10 +36,10 @@ struct MapAlignerOptions {
   //    content gives a random placement (the fraction of the overlap near walls, the fraction
   //    occupied); the blocks' excesses e give z = Σe / √Σe² ≥ Φ̄⁻¹(α);
   //  - against every distinct rival (the other candidates of the search, and the best moved
-  //    by distinct_cells in 8 directions and turned both ways by as much): a sign test over
-  //    the blocks where the two explain a different number of cells (hits minus conflicts),
-  //    (n_best − n_rival) / √(n_best + n_rival) ≥ Φ̄⁻¹(α / 2) (the best was selected, so the
-  //    test is two-sided). The runner-up is the rival that comes closest;
+  //    by distinct_cells in 8 directions and turned both ways by as much): a Wilcoxon
+  //    signed-rank test over the blocks where the two explain a different number of cells
+  //    (hits minus conflicts), z ≥ Φ̄⁻¹(α / 2) (the best was selected, so the test is
+  //    two-sided). The runner-up is the rival that comes closest;
   //  - consistency: regions of 5 × 5 blocks whose own z is below −2 contradict the overlay; a
   //    right one has such a region with probability below Φ(−2), so more of them than a
   //    binomial bound at level α allows means part of the second map does not fit (a
@@ -97,7 +97,7 @@ struct AlignmentResult {
   int regions = 0;
   int contradicted_regions = 0;
   double allowed_contradictions = 0.0;
-  // The best against its most competitive distinct rival: the paired sign-test z over blocks,
+  // The best against its most competitive distinct rival: the signed-rank z over blocks,
   // the z needed, how many rivals were tested. separation_tested is false
   // when the prior was kept (it disambiguates) or the decision stopped earlier.
   bool separation_tested = false;
@@ -119,11 +119,11 @@ struct AlignmentPrior {
   double search_angle_rad = 0.1;  // rotation searched within ± this
   // The prior is itself a candidate; a distinct candidate replaces it only when its score
   // exceeds the prior's by this fraction and it explains more blocks than the prior by the
-  // separation test (sign test at MapAlignerOptions::false_accept_probability). A well-localised
-  // robot's Δ-map is already in place, and a corridor or a changed area scores shifted overlays
-  // almost as well: without a preference the search snaps by a few cells. 0: no preference. When
-  // the prior is kept the separation test does not apply (the prior disambiguates); the
-  // significance test does.
+  // separation test (signed-rank test at MapAlignerOptions::false_accept_probability). A
+  // well-localised robot's Δ-map is already in place, and a corridor or a changed area scores
+  // shifted overlays almost as well: without a preference the search snaps by a few cells. 0: no
+  // preference. When the prior is kept the separation test does not apply (the prior
+  // disambiguates); the significance test does.
   double prior_margin = 0.0;
 };
 

@@ -265,6 +265,54 @@ int addClutter(TriStateGrid* g, Rng* rng, double per_m2, double cx, double cy, d
   return count;
 }
 
+// Furniture (chairs, tables, bins): boxes 0.3-0.6 m with an occupied outline, `per_m2` per
+// square metre of clear free space within `radius` cells of (cx, cy). Returns how many.
+int addFurniture(TriStateGrid* g, Rng* rng, double per_m2, double cx, double cy, double radius) {
+  const double res = g->geometry.resolution();
+  std::vector<CellIndex> clear = clearFreeCells(*g, 0.4 / res);
+  std::vector<CellIndex> inside;
+  for (const CellIndex& c : clear) {
+    if (near(c, cx, cy, radius)) inside.push_back(c);
+  }
+  if (inside.empty()) return 0;
+  const int count = static_cast<int>(std::lround(per_m2 * inside.size() * res * res));
+  for (int i = 0; i < count; ++i) {
+    const CellIndex c =
+        inside[static_cast<std::size_t>(uniformInt(rng, 0, static_cast<int>(inside.size()) - 1))];
+    const int w = static_cast<int>(std::lround(uniform(rng, 0.3, 0.6) / res));
+    const int h = static_cast<int>(std::lround(uniform(rng, 0.3, 0.6) / res));
+    const int x0 = c.cx - w / 2, y0 = c.cy - h / 2;
+    for (int y = y0; y < y0 + h; ++y) {
+      for (int x = x0; x < x0 + w; ++x) {
+        if (x == x0 || y == y0 || x == x0 + w - 1 || y == y0 + h - 1) set(g, x, y, kOcc);
+      }
+    }
+  }
+  return count;
+}
+
+// Another mapper's surfaces: each occupied cell grows into a random free 4-neighbour with
+// probability p, and one with an occupied 4-neighbour is thinned away with probability p / 2.
+void wallNoise(TriStateGrid* g, Rng* rng, double p) {
+  const TriStateGrid before = *g;
+  std::bernoulli_distribution grow(p), thin(0.5 * p);
+  const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+  for (int y = 0; y < g->geometry.height(); ++y) {
+    for (int x = 0; x < g->geometry.width(); ++x) {
+      if (at(before, x, y) != kOcc) continue;
+      if (grow(*rng)) {
+        const int k = uniformInt(rng, 0, 3);
+        if (at(before, x + dx[k], y + dy[k]) == kFree) set(g, x + dx[k], y + dy[k], kOcc);
+      }
+      if (thin(*rng)) {
+        bool neighbour = false;
+        for (int k = 0; k < 4; ++k) neighbour |= at(before, x + dx[k], y + dy[k]) == kOcc;
+        if (neighbour) set(g, x, y, kFree);
+      }
+    }
+  }
+}
+
 // Flips each known cell with probability p (sensor speckle, missing wall cells).
 void speckle(TriStateGrid* g, Rng* rng, double p) {
   std::bernoulli_distribution flip(p);
@@ -357,15 +405,17 @@ struct WholeSecond {
 // A team mate's map of `building`: a partial view (60-100 % of the known cells), goods moved,
 // its own clutter, rotated and shifted, speckled; mirrored left-right first when asked.
 WholeSecond makeWholeSecond(const Building& building, Rng* rng, const GeneratorOptions& o,
-                            bool mirrored) {
+                            bool mirrored, double clutter_level) {
   TriStateGrid source = building.map;
   const double res = source.geometry.resolution();
   const double cx = 0.5 * source.geometry.width(), cy = 0.5 * source.geometry.height();
   const double everywhere = 1e9;
   const int removals = uniformInt(rng, 2, 8), additions = uniformInt(rng, 2, 8);
   const auto goods = moveGoods(&source, rng, removals, additions, cx, cy, everywhere);
-  const double clutter = uniform(rng, 0.02, 0.2);
+  const double clutter = clutter_level * o.max_clutter_per_m2;
   addClutter(&source, rng, clutter, cx, cy, everywhere);
+  const double furniture = clutter_level * o.max_furniture_per_m2;
+  addFurniture(&source, rng, furniture, cx, cy, everywhere);
   const double fraction = uniform(rng, o.min_view_fraction, 1.0);
   partialView(&source, fraction, rng);
   if (mirrored) mirror(&source);
@@ -383,14 +433,16 @@ WholeSecond makeWholeSecond(const Building& building, Rng* rng, const GeneratorO
   WholeSecond out;
   out.truth = placeCentre(g, kx + sx, ky + sy, phi);
   out.grid = resample(source, g, out.truth);
+  const double noise = uniform(rng, 0.0, o.max_wall_noise);
+  wallNoise(&out.grid, rng, noise);
   const double p = uniform(rng, o.min_speckle, o.max_speckle);
   speckle(&out.grid, rng, p);
   char buffer[256];
   std::snprintf(buffer, sizeof(buffer),
-                "%s%s view %.2f, rotation %.1f deg, shift (%.2f, %.2f) m, speckle %.3f, goods "
-                "-%d/+%d, clutter %.2f/m2",
+                "%s%s view %.2f, rotation %.1f deg, shift (%.2f, %.2f) m, speckle %.3f, wall "
+                "noise %.2f, goods -%d/+%d, clutter %.2f/m2, furniture %.2f/m2",
                 mirrored ? "mirrored " : "", building.name.c_str(), fraction, phi / kDegToRad, sx,
-                sy, p, goods.first, goods.second, clutter);
+                sy, p, noise, goods.first, goods.second, clutter, furniture);
   out.detail = buffer;
   return out;
 }
@@ -407,7 +459,7 @@ struct Patch {
 // from 1-3 poses there after goods were moved and clutter put down, in a frame of its own
 // (rotated anywhere), speckled. Places whose view holds too little structure are redrawn.
 core::Result<Patch> makePatch(const Building& building, Rng* rng, const GeneratorOptions& o,
-                              bool laser_view) {
+                              bool laser_view, double clutter_level) {
   const TriStateGrid& map = building.map;
   const double res = map.geometry.resolution();
   const std::vector<CellIndex>& places = building.robot_places;
@@ -424,8 +476,10 @@ core::Result<Patch> makePatch(const Building& building, Rng* rng, const Generato
     const double cx = c.cx - around.x0, cy = c.cy - around.y0;
     const auto goods =
         moveGoods(&source, rng, uniformInt(rng, 0, 2), uniformInt(rng, 1, 3), cx, cy, radius);
-    const double clutter = uniform(rng, 0.02, 0.2);
+    const double clutter = clutter_level * o.max_clutter_per_m2;
     addClutter(&source, rng, clutter, cx, cy, radius);
+    const double furniture = clutter_level * o.max_furniture_per_m2;
+    addFurniture(&source, rng, furniture, cx, cy, radius);
     std::vector<std::pair<double, double>> poses = {{cx + 0.5, cy + 0.5}};
     const int extra = uniformInt(rng, 0, 2);
     for (int k = 0, tries = 0; k < extra && tries < 200; ++tries) {
@@ -444,6 +498,8 @@ core::Result<Patch> makePatch(const Building& building, Rng* rng, const Generato
     patch.grid = resample(seen, g, patch.truth);
     // Enough to align on: a fifth of the square seen, 5 m of wall-like structure.
     if (knownFraction(patch.grid) < 0.2 || structureCells(patch.grid) < 100) continue;
+    const double noise = uniform(rng, 0.0, o.max_wall_noise);
+    wallNoise(&patch.grid, rng, noise);
     const double p = uniform(rng, o.min_speckle, o.max_speckle);
     speckle(&patch.grid, rng, p);
     patch.px = px;
@@ -452,10 +508,10 @@ core::Result<Patch> makePatch(const Building& building, Rng* rng, const Generato
     char buffer[256];
     std::snprintf(buffer, sizeof(buffer),
                   "%s %s %.1f m at (%.2f, %.2f) m, %zu poses, rotation %.1f deg, speckle "
-                  "%.3f, goods -%d/+%d, clutter %.2f/m2",
+                  "%.3f, wall noise %.2f, goods -%d/+%d, clutter %.2f/m2, furniture %.2f/m2",
                   building.name.c_str(), laser_view ? "laser-view patch" : "square patch", side_m,
-                  px, py, laser_view ? poses.size() : 0, psi / kDegToRad, p, goods.first,
-                  goods.second, clutter);
+                  px, py, laser_view ? poses.size() : 0, psi / kDegToRad, p, noise, goods.first,
+                  goods.second, clutter, furniture);
     patch.detail = buffer;
     return patch;
   }
@@ -494,9 +550,11 @@ TriStateGrid makeNoise(Rng* rng, double res, std::string* detail) {
 }
 
 // The first map of a trial: the building with clutter of its own.
-TriStateGrid firstMap(const Building& building, Rng* rng) {
+TriStateGrid firstMap(const Building& building, Rng* rng, const GeneratorOptions& o,
+                      double clutter_level) {
   TriStateGrid map = building.map;
-  addClutter(&map, rng, uniform(rng, 0.02, 0.2), 0.0, 0.0, 1e9);
+  addClutter(&map, rng, clutter_level * o.max_clutter_per_m2, 0.0, 0.0, 1e9);
+  addFurniture(&map, rng, clutter_level * o.max_furniture_per_m2, 0.0, 0.0, 1e9);
   return map;
 }
 
@@ -710,7 +768,10 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
   t.negative = negative;
   t.building = b.name;
   t.source = b.name;
-  t.map = firstMap(b, &rng);
+  // How cluttered this trial's building is (0: bare, 1: a cluttered office): both maps get
+  // clutter and furniture at this level, each its own.
+  const double clutter_level = uniform(&rng, 0.0, 1.0);
+  t.map = firstMap(b, &rng, options, clutter_level);
   const int nb = static_cast<int>(buildings.size());
   auto other = [&]() -> const Building& {
     const int k = (building_index + 1 + uniformInt(&rng, 0, std::max(0, nb - 2))) % nb;
@@ -718,7 +779,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
   };
   switch (kind) {
     case CaseKind::kWholeMap: {
-      WholeSecond s = makeWholeSecond(b, &rng, options, false);
+      WholeSecond s = makeWholeSecond(b, &rng, options, false, clutter_level);
       t.second = std::move(s.grid);
       t.has_truth = true;
       t.truth = s.truth;
@@ -730,7 +791,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
     case CaseKind::kViewWithPrior:
     case CaseKind::kViewNoPrior: {
       const bool view = kind == CaseKind::kViewWithPrior || kind == CaseKind::kViewNoPrior;
-      core::Result<Patch> p = makePatch(b, &rng, options, view);
+      core::Result<Patch> p = makePatch(b, &rng, options, view, clutter_level);
       if (!p.isOk()) return p.status();
       t.second = std::move(p->grid);
       t.has_truth = true;
@@ -766,7 +827,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
           break;
         case NegativeKind::kOtherBuilding: {
           const Building& o = other();
-          WholeSecond s = makeWholeSecond(o, &rng, options, false);
+          WholeSecond s = makeWholeSecond(o, &rng, options, false, clutter_level);
           t.second = std::move(s.grid);
           t.source = o.name;
           t.detail = s.detail;
@@ -774,7 +835,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
         }
         case NegativeKind::kOtherBuildingPatch: {
           const Building& o = other();
-          core::Result<Patch> p = makePatch(o, &rng, options, false);
+          core::Result<Patch> p = makePatch(o, &rng, options, false, clutter_level);
           if (!p.isOk()) return p.status();
           double qx, qy;
           if (!otherPlace(b, &rng, 1e9, 1e9, 0.0, &qx, &qy)) {
@@ -789,13 +850,13 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
           break;
         }
         case NegativeKind::kMirrored: {
-          WholeSecond s = makeWholeSecond(b, &rng, options, true);
+          WholeSecond s = makeWholeSecond(b, &rng, options, true, clutter_level);
           t.second = std::move(s.grid);
           t.detail = s.detail;
           break;
         }
         case NegativeKind::kElsewhereGlobal: {
-          core::Result<Patch> p = makePatch(b, &rng, options, false);
+          core::Result<Patch> p = makePatch(b, &rng, options, false, clutter_level);
           if (!p.isOk()) return p.status();
           // Erase the patch's place from the first map (its footprint + 1 m).
           const double res = t.map.geometry.resolution();
@@ -811,7 +872,7 @@ core::Result<Trial> generateTrialOfKind(const std::vector<Building>& buildings, 
           break;
         }
         case NegativeKind::kElsewherePrior: {
-          core::Result<Patch> p = makePatch(b, &rng, options, false);
+          core::Result<Patch> p = makePatch(b, &rng, options, false, clutter_level);
           if (!p.isOk()) return p.status();
           double qx, qy;
           if (!otherPlace(b, &rng, p->px, p->py, 6.0, &qx, &qy)) {

@@ -112,9 +112,18 @@ struct GeneratorOptions {
   double max_shift_m = 2.0;        // whole maps: shift within ± per axis
   double min_view_fraction = 0.6;  // whole maps: partial views of this..1 of the known cells
   double min_speckle = 0.01, max_speckle = 0.03;  // fraction of known cells flipped
-  double min_patch_m = 8.0, max_patch_m = 12.0;   // Δ-map patch side
-  double prior_error_m = 0.5;                     // prior off by up to ± this per axis...
-  double prior_error_deg = 5.0;                   // ...and ± this
+  // Each map's own clutter (people, chair legs: 1-4 cell blobs) and furniture (0.3-0.6 m boxes),
+  // per m² of free space: the first and the second map differ in them. A trial draws a clutter
+  // level in [0, 1] and scales these; at 1 (a cluttered office) right alignments of whole maps
+  // score acceptance indices of 0.85-0.9, at 0 about 0.97.
+  double max_clutter_per_m2 = 1.0;
+  double max_furniture_per_m2 = 0.4;
+  // Second maps are another mapper's: each wall cell grows into free space with up to this
+  // probability and is thinned with half of it.
+  double max_wall_noise = 0.3;
+  double min_patch_m = 8.0, max_patch_m = 12.0;  // Δ-map patch side
+  double prior_error_m = 0.5;                    // prior off by up to ± this per axis...
+  double prior_error_deg = 5.0;                  // ...and ± this
   // The search around the prior: its error bounds (±0.5 m per axis is up to 0.71 m) plus a
   // margin.
   double prior_search_radius_m = 0.8;
