@@ -113,8 +113,9 @@ int main(int argc, char** argv) {
   long long seed = -1;
   bool dump_all = false;
   app.add_option("--set", set_name,
-                 "tuning (willow, warehouse, intel; seeds from 1000) or evaluation (adds aces, "
-                 "held out of tuning; seeds from 900000)")
+                 "tuning (willow, warehouse, intel; seeds from 1000), evaluation (adds aces, "
+                 "held out of tuning; seeds from 7000000) or slice (the evaluation's buildings, "
+                 "seeds from 300000: make test)")
       ->capture_default_str();
   app.add_option("--trials", trials, "number of trials (cycling case, building, negative kind)")
       ->capture_default_str()
@@ -137,7 +138,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   SuiteSet set;
-  if (!suiteSet(set_name, &set)) return fail("unknown set '" + set_name + "' (tuning, evaluation)");
+  if (!suiteSet(set_name, &set)) {
+    return fail("unknown set '" + set_name + "' (tuning, evaluation, slice)");
+  }
   if (!buildings_arg.empty()) set.buildings = splitCommas(buildings_arg);
   if (seed >= 0) set.base_seed = static_cast<std::uint64_t>(seed);
 

@@ -44,7 +44,11 @@ bool suiteSet(const std::string& name, SuiteSet* set) {
     return true;
   }
   if (name == "evaluation") {
-    *set = {"evaluation", {"willow", "warehouse", "intel", "aces"}, 900000};
+    *set = {"evaluation", {"willow", "warehouse", "intel", "aces"}, 7000000};
+    return true;
+  }
+  if (name == "slice") {
+    *set = {"slice", {"willow", "warehouse", "intel", "aces"}, 300000};
     return true;
   }
   return false;

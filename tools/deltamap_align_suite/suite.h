@@ -24,7 +24,8 @@ struct SuiteSet {
   std::uint64_t base_seed = 0;
 };
 // "tuning": willow, warehouse, intel; seeds from 1000. "evaluation": willow, warehouse, intel
-// and aces (held out of tuning entirely); seeds from 900000. Unknown names: false.
+// and aces (held out of tuning entirely); seeds from 7000000 (run only to report). "slice": the
+// evaluation's buildings, seeds from 300000, for the test in make test. Unknown names: false.
 bool suiteSet(const std::string& name, SuiteSet* set);
 
 struct Outcome {

@@ -171,12 +171,13 @@ TEST_F(AlignSuiteTest, TrialsFollowTheIssueRanges) {
   }
 }
 
-// A slice of the evaluation set (the four buildings, ACES among them, which was never looked
-// at while tuning): every case on every building, twice. What the full suite must hold holds
-// here: nothing wrong is accepted, and right answers are accepted in most trials.
-TEST_F(AlignSuiteTest, SliceOfTheEvaluationSetAcceptsNothingWrong) {
+// The "slice" set (the evaluation's four buildings, ACES among them, which was never looked at
+// while tuning; seeds of its own): every case on every building, twice. What the full suite
+// must hold holds here: nothing wrong is accepted, and right answers are accepted in most
+// trials.
+TEST_F(AlignSuiteTest, SliceAcceptsNothingWrong) {
   SuiteSet set;
-  ASSERT_TRUE(suiteSet("evaluation", &set));
+  ASSERT_TRUE(suiteSet("slice", &set));
   const int trials = 2 * kCaseKinds * static_cast<int>(buildings_->size());
   const core::MapAligner aligner(core::MapAlignerOptions{});
   SuiteTable table;
