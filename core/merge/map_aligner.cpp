@@ -39,6 +39,8 @@ constexpr float kFreePenalty = 0.3f;
 constexpr float kWallToleranceCells = 1.0f;
 // A local window this many coarse cells in radius (or less) is searched directly.
 constexpr double kLocalCoarseReach = 5.0;
+// The largest padded FFT of a global search at a level finer than coarse_factor (cells).
+constexpr double kGlobalFftBudgetCells = 512.0 * 1024.0;
 // Regions of the consistency test: kRegionBlocks² evidence blocks, at least kMinRegionBlocks of
 // them holding evidence; a region contradicts a transform when its own z is below
 // kContradictedZ.
@@ -871,6 +873,19 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   if (sc.local) {
     factor = std::clamp(static_cast<int>(std::floor(sc.radius_cells / kLocalCoarseReach)), 1,
                         opt.coarse_factor);
+  } else {
+    // A global search correlates as finely as its FFT budget allows: a Δ-map-sized patch
+    // against a building at half coarse_factor (clutter blurs a 4-cell level), a whole map at
+    // coarse_factor.
+    while (factor > 1) {
+      const int half = factor / 2;
+      const int side_half = static_cast<int>(std::ceil(2.0 * sc.radius_b / half)) + 2;
+      const double cells =
+          static_cast<double>(cv::getOptimalDFTSize((wr + half - 1) / half + side_half - 1)) *
+          cv::getOptimalDFTSize((hr + half - 1) / half + side_half - 1);
+      if (cells > kGlobalFftBudgetCells || half < opt.coarse_factor / 2) break;
+      factor = half;
+    }
   }
   const CoarseLevel level = makeCoarseLevel(sc, factor);
   const int f = level.factor;
@@ -1170,8 +1185,8 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   result.allowed_contradictions =
       allowedContradictions(result.regions, opt.false_accept_probability);
 
-  // Rivals of the best: the other distinct candidates, and the best moved by distinct_cells
-  // in 8 directions and turned both ways by as much at its far corners.
+  // Rivals of the best: the other distinct rigid candidates, and the best moved by
+  // distinct_cells in 8 directions and turned both ways by as much at the evidence radius.
   const Candidate& top = unique.front();
   double worst_z = std::numeric_limits<double>::infinity();
   int worst_index = -1;
@@ -1207,7 +1222,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
       consider(t, ev, raw, -1);
     }
   }
-  if (worst_index != 0 && std::isfinite(worst_z)) {
+  if (std::isfinite(worst_z)) {
     result.separation_tested = true;
     result.separation = worst_z;
     result.has_runner_up = true;
@@ -1231,12 +1246,7 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
     for (const float e : mirrored_best->blocks) q += static_cast<double>(e) * e;
     if (q > 0.0) handedness_z = (mirrored_best->ev.score - top.ev.score) / std::sqrt(q);
   }
-  if (handedness_z >= result.required_separation) {
-    result.reason = formatReason(
-        "refused: the second map fits better mirrored (by %.1f sigma), which no rigid transform "
-        "does (are its axes flipped, e.g. image rows saved bottom-up?)",
-        handedness_z);
-  } else if (best.overlap_cells < opt.min_overlap_cells) {
+  if (best.overlap_cells < opt.min_overlap_cells) {
     result.reason = formatReason("refused: overlap %lld cells < minimum %lld",
                                  static_cast<long long>(best.overlap_cells),
                                  static_cast<long long>(opt.min_overlap_cells));
@@ -1254,6 +1264,11 @@ Result<AlignmentResult> MapAligner::run(const TriStateGrid& map, const TriStateG
   } else if (best.significance < result.required_significance) {
     result.reason = formatReason("refused: not above chance, significance %.1f < %.1f",
                                  best.significance, result.required_significance);
+  } else if (handedness_z >= result.required_separation) {
+    result.reason = formatReason(
+        "refused: the second map fits better mirrored (by %.1f sigma), which no rigid transform "
+        "does (are its axes flipped, e.g. image rows saved bottom-up?)",
+        handedness_z);
   } else if (result.contradicted_regions > result.allowed_contradictions) {
     result.reason = formatReason(
         "refused: inconsistent, %d of %d regions contradict the overlay (at most %.1f allowed)",

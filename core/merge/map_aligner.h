@@ -31,7 +31,7 @@ struct MapAlignerOptions {
   // two occupied neighbours) that lands within 1 cell of a wall of the first counts as a hit,
   // each free cell of the second map that lands on an occupied cell of the first as a
   // conflict; the second map is cut into blocks of evidence_block_cells² cells. The best
-  // hypothesis is accepted only when all three tests pass at level false_accept_probability:
+  // hypothesis is accepted only when all these tests pass at level false_accept_probability:
   //  - against chance: per block, hits and conflicts taken against what the overlap's own
   //    content gives a random placement (the fraction of the overlap near walls, the fraction
   //    occupied); the blocks' excesses e give z = Σe / √Σe² ≥ Φ̄⁻¹(α);
@@ -40,6 +40,10 @@ struct MapAlignerOptions {
   //    signed-rank test over the blocks where the two explain a different number of cells
   //    (hits minus conflicts), z ≥ Φ̄⁻¹(α / 2) (the best was selected, so the test is
   //    two-sided). The runner-up is the rival that comes closest;
+  //  - handedness (global search only): the second map is also tried mirrored; mirrored
+  //    candidates are never answers, and the best rigid one is refused when the best mirrored
+  //    one explains more by Φ̄⁻¹(α / 2) (difference of the two block sums over their spread):
+  //    a map with flipped axes, or a mirrored building, fits a rigid overlay only in parts;
   //  - consistency: regions of 5 × 5 blocks whose own z is below −2 contradict the overlay; a
   //    right one has such a region with probability below Φ(−2), so more of them than a
   //    binomial bound at level α allows means part of the second map does not fit (a

@@ -135,6 +135,11 @@ int main(int argc, char** argv) {
   app.add_option("--dump", dump_dir,
                  "write the maps of every wrongly accepted or refused trial here (trial-N/)");
   app.add_flag("--dump-all", dump_all, "with --dump: every trial");
+  core::MapAlignerOptions aligner_options;
+  app.add_option("--false-accept-probability", aligner_options.false_accept_probability,
+                 "the aligner's level for its significance, separation and consistency tests")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-12, 0.5));
   CLI11_PARSE(app, argc, argv);
 
   SuiteSet set;
@@ -177,7 +182,7 @@ int main(int argc, char** argv) {
     if (!csv) return fail(csv_path + ": cannot write");
     csv << csvHeader();
   }
-  const core::MapAligner aligner(core::MapAlignerOptions{});
+  const core::MapAligner aligner(aligner_options);
   const GeneratorOptions options;
   SuiteTable table;
   Progress progress;
