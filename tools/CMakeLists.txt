@@ -1,2 +1,2 @@
 # tools/: command-line programs for people (deltamap-map, deltamap-laser, deltamap-base, ...).
-deltamap_add_parts(deltamap_map deltamap_laser deltamap_base deltamap_replay)
+deltamap_add_parts(deltamap_map deltamap_laser deltamap_base deltamap_replay deltamap_coverage)

@@ -11,9 +11,13 @@
 namespace deltamap::core {
 namespace {
 
-constexpr float kSqrt2 = 1.41421356237f;
-
 bool positiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
+
+// A diagonal step's cost from the sum of the two cells' half weights: x sqrt(2) as
+// 46341 / 32768 (1e-7 off), rounded.
+inline std::int32_t diagonal(std::int32_t side_cost) {
+  return static_cast<std::int32_t>((static_cast<std::int64_t>(side_cost) * 46341 + 16384) >> 15);
+}
 
 }  // namespace
 
@@ -57,10 +61,17 @@ WavefrontPlanner::WavefrontPlanner(const GridGeometry& geometry,
   clearance_.assign(n, 0.0f);
   base_traversable_.assign(n, 0);
   traversable_.assign(n, 0);
-  factor_.assign(n, 1.0f);
-  field_.assign(n, kUnreachable);
-  heap_.reserve(n);
-  heap_pos_.assign(n, -1);
+  unit_m_ = static_cast<float>(geometry.resolution() / 1024.0);
+  half_weight_.assign(n, 512);
+  dist_.assign(n, kNoDist);
+  state_.assign(n, 0);
+  next_.assign(n, -1);
+  prev_.assign(n, -1);
+  // Steps cost at most (1 + penalty) * 64 * sqrt(2) units: the buckets must cover that range.
+  const double max_step = (1.0 + options.clearance_penalty) * 1024.0 * 1.415 + 2.0;
+  std::size_t b = 1;
+  while (b <= static_cast<std::size_t>(max_step)) b <<= 1;
+  buckets_.assign(b, -1);
   raw_path_.reserve(n);
 }
 
@@ -120,7 +131,7 @@ void WavefrontPlanner::rebuild() {
       const bool border = x == 0 || y == 0 || x == w - 1 || y == h - 1;
       base_traversable_[i] = !border && !obstacle_[i] && c >= block_clearance_m_;
       const float k = std::clamp((comfort - clearance_[i]) / band, 0.0f, 1.0f);
-      factor_[i] = 1.0f + penalty * k;
+      half_weight_[i] = static_cast<std::int32_t>(std::lround(512.0f * (1.0f + penalty * k)));
     }
   }
   traversable_ = base_traversable_;
@@ -189,111 +200,85 @@ bool WavefrontPlanner::snap(double x_m, double y_m, CellIndex* cell) const {
   return found;
 }
 
-float WavefrontPlanner::stepFactor(std::int64_t i) const {
-  return factor_[static_cast<std::size_t>(i)];
+void WavefrontPlanner::bucketInsert(std::int32_t i) {
+  const std::size_t b =
+      static_cast<std::size_t>(dist_[static_cast<std::size_t>(i)]) & (buckets_.size() - 1);
+  const std::int32_t head = buckets_[b];
+  next_[static_cast<std::size_t>(i)] = head;
+  prev_[static_cast<std::size_t>(i)] = -1;
+  if (head >= 0) prev_[static_cast<std::size_t>(head)] = i;
+  buckets_[b] = i;
 }
 
-void WavefrontPlanner::siftUp(std::int32_t pos) {
-  const std::int32_t item = heap_[static_cast<std::size_t>(pos)];
-  const float key = field_[static_cast<std::size_t>(item)];
-  while (pos > 0) {
-    const std::int32_t parent = (pos - 1) / 2;
-    const std::int32_t p = heap_[static_cast<std::size_t>(parent)];
-    if (field_[static_cast<std::size_t>(p)] <= key) break;
-    heap_[static_cast<std::size_t>(pos)] = p;
-    heap_pos_[static_cast<std::size_t>(p)] = pos;
-    pos = parent;
+void WavefrontPlanner::bucketRemove(std::int32_t i) {
+  const std::size_t b =
+      static_cast<std::size_t>(dist_[static_cast<std::size_t>(i)]) & (buckets_.size() - 1);
+  const std::int32_t p = prev_[static_cast<std::size_t>(i)];
+  const std::int32_t n = next_[static_cast<std::size_t>(i)];
+  if (p >= 0) {
+    next_[static_cast<std::size_t>(p)] = n;
+  } else {
+    buckets_[b] = n;
   }
-  heap_[static_cast<std::size_t>(pos)] = item;
-  heap_pos_[static_cast<std::size_t>(item)] = pos;
-}
-
-void WavefrontPlanner::siftDown(std::int32_t pos) {
-  const auto n = static_cast<std::int32_t>(heap_.size());
-  const std::int32_t item = heap_[static_cast<std::size_t>(pos)];
-  const float key = field_[static_cast<std::size_t>(item)];
-  while (true) {
-    std::int32_t child = 2 * pos + 1;
-    if (child >= n) break;
-    if (child + 1 < n && field_[static_cast<std::size_t>(heap_[child + 1])] <
-                             field_[static_cast<std::size_t>(heap_[child])]) {
-      ++child;
-    }
-    const std::int32_t c = heap_[static_cast<std::size_t>(child)];
-    if (field_[static_cast<std::size_t>(c)] >= key) break;
-    heap_[static_cast<std::size_t>(pos)] = c;
-    heap_pos_[static_cast<std::size_t>(c)] = pos;
-    pos = child;
-  }
-  heap_[static_cast<std::size_t>(pos)] = item;
-  heap_pos_[static_cast<std::size_t>(item)] = pos;
-}
-
-void WavefrontPlanner::heapPush(std::int32_t i) {
-  heap_.push_back(i);
-  siftUp(static_cast<std::int32_t>(heap_.size()) - 1);
-}
-
-void WavefrontPlanner::heapDecrease(std::int32_t i) {
-  siftUp(heap_pos_[static_cast<std::size_t>(i)]);
-}
-
-std::int32_t WavefrontPlanner::heapPop() {
-  const std::int32_t top = heap_.front();
-  heap_pos_[static_cast<std::size_t>(top)] = -1;
-  const std::int32_t last = heap_.back();
-  heap_.pop_back();
-  if (!heap_.empty()) {
-    heap_[0] = last;
-    heap_pos_[static_cast<std::size_t>(last)] = 0;
-    siftDown(0);
-  }
-  return top;
+  if (n >= 0) prev_[static_cast<std::size_t>(n)] = p;
 }
 
 bool WavefrontPlanner::computeField(double x_m, double y_m) {
-  std::fill(field_.begin(), field_.end(), kUnreachable);
+  std::fill(dist_.begin(), dist_.end(), kNoDist);
+  std::fill(state_.begin(), state_.end(), 0);
+  std::fill(buckets_.begin(), buckets_.end(), -1);
   field_valid_ = false;
   settled_ = 0;
   CellIndex s;
   if (!snap(x_m, y_m, &s)) return false;
   source_ = s;
   const int w = geometry_.width();
-  const float res = static_cast<float>(geometry_.resolution());
   // Neighbour offsets: 4 sides then 4 diagonals (with the two sides each diagonal passes).
   const std::int32_t side[4] = {1, -1, w, -w};
   const std::int32_t diag[4] = {w + 1, w - 1, -w + 1, -w - 1};
   const std::int32_t diag_a[4] = {1, -1, 1, -1};
   const std::int32_t diag_b[4] = {w, w, -w, -w};
-  heap_.clear();
-  const auto si = static_cast<std::int32_t>(geometry_.linear(s));
-  field_[static_cast<std::size_t>(si)] = 0.0f;
-  heapPush(si);
   const std::uint8_t* trav = traversable_.data();
-  while (!heap_.empty()) {
-    const std::int32_t i = heapPop();
+  const std::int32_t* hw = half_weight_.data();
+  std::int32_t* dist = dist_.data();
+  std::uint8_t* state = state_.data();
+  const auto si = static_cast<std::int32_t>(geometry_.linear(s));
+  dist[si] = 0;
+  state[si] = 1;
+  bucketInsert(si);
+  std::int64_t queued = 1;
+  std::int32_t current = 0;
+  const std::size_t mask = buckets_.size() - 1;
+  auto relax = [&](std::int32_t n, std::int32_t d) {
+    if (state[n] == 0) {
+      dist[n] = d;
+      state[n] = 1;
+      bucketInsert(n);
+      ++queued;
+    } else if (state[n] == 1 && d < dist[n]) {
+      bucketRemove(n);
+      dist[n] = d;
+      bucketInsert(n);
+    }
+  };
+  while (queued > 0) {
+    // Every queued distance lies in [current, current + largest step]: one bucket each.
+    while (buckets_[static_cast<std::size_t>(current) & mask] < 0) ++current;
+    const std::int32_t i = buckets_[static_cast<std::size_t>(current) & mask];
+    bucketRemove(i);
+    state[i] = 2;
+    --queued;
     ++settled_;
-    const float fi = field_[static_cast<std::size_t>(i)];
-    const float ki = factor_[static_cast<std::size_t>(i)];
-    auto relax = [&](std::int32_t n, float length) {
-      const float c = fi + length * 0.5f * (ki + factor_[static_cast<std::size_t>(n)]);
-      float& fn = field_[static_cast<std::size_t>(n)];
-      if (!(c < fn)) return;
-      if (fn == kUnreachable) {
-        fn = c;
-        heapPush(n);
-      } else if (heap_pos_[static_cast<std::size_t>(n)] >= 0) {
-        fn = c;
-        heapDecrease(n);
-      }
-    };
+    const std::int32_t di = dist[i];
     for (int k = 0; k < 4; ++k) {
       const std::int32_t n = i + side[k];
-      if (trav[n]) relax(n, res);
+      if (trav[n] && state[n] != 2) relax(n, di + hw[i] + hw[n]);
     }
     for (int k = 0; k < 4; ++k) {
       const std::int32_t n = i + diag[k];
-      if (trav[n] && trav[i + diag_a[k]] && trav[i + diag_b[k]]) relax(n, res * kSqrt2);
+      if (trav[n] && state[n] != 2 && trav[i + diag_a[k]] && trav[i + diag_b[k]]) {
+        relax(n, di + diagonal(hw[i] + hw[n]));
+      }
     }
   }
   field_valid_ = true;
@@ -304,7 +289,7 @@ double WavefrontPlanner::costTo(double x_m, double y_m) const {
   if (!field_valid_) return kUnreachable;
   CellIndex c;
   if (!snap(x_m, y_m, &c)) return kUnreachable;
-  const float f = field_[static_cast<std::size_t>(geometry_.linear(c))];
+  const float f = toMetres(dist_[static_cast<std::size_t>(geometry_.linear(c))]);
   if (f == kUnreachable) return kUnreachable;
   double cx, cy;
   geometry_.cellCenter(c, &cx, &cy);
@@ -337,42 +322,41 @@ bool WavefrontPlanner::extractPath(double x_m, double y_m, bool reverse, Path* p
   CellIndex start;
   if (!snap(x_m, y_m, &start)) return false;
   const int w = geometry_.width();
-  const float res = static_cast<float>(geometry_.resolution());
-  auto si = static_cast<std::int32_t>(geometry_.linear(start));
-  if (field_[static_cast<std::size_t>(si)] == kUnreachable) return false;
+  const auto si = static_cast<std::int32_t>(geometry_.linear(start));
+  if (dist_[static_cast<std::size_t>(si)] == kNoDist) return false;
   // Steepest descent: from each cell, the neighbour through which the field was reached.
   const std::int32_t offsets[8] = {1, -1, w, -w, w + 1, w - 1, -w + 1, -w - 1};
   const std::uint8_t* trav = traversable_.data();
+  const std::int32_t* hw = half_weight_.data();
   raw_path_.clear();
   raw_path_.push_back(si);
   std::int32_t cur = si;
-  while (field_[static_cast<std::size_t>(cur)] > 0.0f && raw_path_.size() < raw_path_.capacity()) {
-    const float kc = factor_[static_cast<std::size_t>(cur)];
+  while (dist_[static_cast<std::size_t>(cur)] > 0 && raw_path_.size() < raw_path_.capacity()) {
     std::int32_t best = -1;
-    float best_through = kUnreachable;
-    const float fc = field_[static_cast<std::size_t>(cur)];
+    std::int64_t best_through = std::numeric_limits<std::int64_t>::max();
+    const std::int32_t dc = dist_[static_cast<std::size_t>(cur)];
     for (int k = 0; k < 8; ++k) {
       const std::int32_t n = cur + offsets[k];
-      const float via = field_[static_cast<std::size_t>(n)];
-      if (!trav[n] || !(via < fc)) continue;
-      float length = res;
+      const std::int32_t dn = dist_[static_cast<std::size_t>(n)];
+      if (!trav[n] || !(dn < dc)) continue;
+      std::int32_t step = hw[cur] + hw[n];
       if (k >= 4) {
         const std::int32_t dx = (k == 4 || k == 6) ? 1 : -1;
         const std::int32_t dy = k < 6 ? w : -w;
         if (!trav[cur + dx] || !trav[cur + dy]) continue;
-        length = res * kSqrt2;
+        step = diagonal(step);
       }
-      const float through = via + length * 0.5f * (kc + factor_[static_cast<std::size_t>(n)]);
+      const std::int64_t through = static_cast<std::int64_t>(dn) + step;
       if (through < best_through) {
         best = n;
         best_through = through;
       }
     }
-    if (best < 0) break;  // cannot happen in a Dijkstra field; guards against float ties
+    if (best < 0) break;  // cannot happen in a settled field
     raw_path_.push_back(best);
     cur = best;
   }
-  if (field_[static_cast<std::size_t>(cur)] > 0.0f) return false;
+  if (dist_[static_cast<std::size_t>(cur)] > 0) return false;
   // Line-of-sight shortening that never comes closer to obstacles than the descent did (within
   // the comfort band).
   const float comfort = static_cast<float>(options_.comfort_clearance_m);
@@ -398,8 +382,8 @@ bool WavefrontPlanner::extractPath(double x_m, double y_m, bool reverse, Path* p
   if (raw_path_.size() > 1) emit(raw_path_.back());
   double cx, cy;
   geometry_.cellCenter(start, &cx, &cy);
-  path->cost_m =
-      static_cast<double>(field_[static_cast<std::size_t>(si)]) + std::hypot(cx - x_m, cy - y_m);
+  path->cost_m = static_cast<double>(toMetres(dist_[static_cast<std::size_t>(si)])) +
+                 std::hypot(cx - x_m, cy - y_m);
   if (reverse) std::reverse(path->points.begin(), path->points.end());
   return true;
 }

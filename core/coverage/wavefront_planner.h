@@ -48,6 +48,8 @@ struct WavefrontPlannerOptions {
 // The wavefront planner of the paper's §4 ([11]): Dijkstra over the 8-connected grid of cells
 // that keep radius + margin clear of obstacles (steps of 1 and sqrt(2) cells, no cutting of
 // blocked corners, a clearance penalty near obstacles), from a source to every reachable cell.
+// Step costs are integers (1/1024 cell per unit, so a field is within 0.011 % of the exact
+// one: a diagonal step is 0.011 % short at worst), which lets Dial's bucket queue replace a heap.
 // The field is symmetric (the same from A read at B as from B read at A), so one field from a
 // robot prices every goal for its bids, and one field from a goal gives every robot's cost; the
 // path is the steepest descent through the field, then shortened by line-of-sight that keeps at
@@ -90,7 +92,7 @@ class WavefrontPlanner {
   bool fieldValid() const { return field_valid_; }
   // Field value of a cell (metres), kUnreachable where the source cannot be reached.
   float fieldAt(const CellIndex& c) const {
-    return geometry_.contains(c) ? field_[static_cast<std::size_t>(geometry_.linear(c))]
+    return geometry_.contains(c) ? toMetres(dist_[static_cast<std::size_t>(geometry_.linear(c))])
                                  : kUnreachable;
   }
   // Cost from the field's source to a point: field at its snapped cell plus the straight
@@ -106,27 +108,28 @@ class WavefrontPlanner {
   std::int64_t settledCells() const { return settled_; }
 
  private:
+  static constexpr std::int32_t kNoDist = std::numeric_limits<std::int32_t>::max();
+  float toMetres(std::int32_t d) const {
+    return d == kNoDist ? kUnreachable : static_cast<float>(d) * unit_m_;
+  }
   void rebuild();
-  float stepFactor(std::int64_t i) const;
   bool lineClear(std::int64_t a, std::int64_t b, float min_clearance) const;
-  // Indexed binary min-heap on field_.
-  void heapPush(std::int32_t i);
-  void heapDecrease(std::int32_t i);
-  std::int32_t heapPop();
-  void siftUp(std::int32_t pos);
-  void siftDown(std::int32_t pos);
+  void bucketInsert(std::int32_t i);
+  void bucketRemove(std::int32_t i);
 
   GridGeometry geometry_;
   WavefrontPlannerOptions options_;
   float block_clearance_m_ = 0.0f;
+  float unit_m_ = 0.0f;                         // metres per cost unit (resolution / 1024)
   std::vector<std::uint8_t> obstacle_;          // 1 = occupied (or unknown when it blocks)
   std::vector<float> clearance_;                // metres
   std::vector<std::uint8_t> base_traversable_;  // from the map alone
   std::vector<std::uint8_t> traversable_;       // with temporary obstacles
-  std::vector<float> factor_;                   // step-cost factor per cell (>= 1)
-  std::vector<float> field_;
-  std::vector<std::int32_t> heap_;
-  std::vector<std::int32_t> heap_pos_;  // -1: not in the heap
+  std::vector<std::int32_t> half_weight_;       // 512 x step-cost factor per cell
+  std::vector<std::int32_t> dist_;              // cost units from the source
+  std::vector<std::uint8_t> state_;             // 0 new, 1 queued, 2 settled
+  std::vector<std::int32_t> next_, prev_;       // intrusive bucket lists
+  std::vector<std::int32_t> buckets_;           // list heads, a power of two of them
   mutable std::vector<std::int32_t> raw_path_;
   bool field_valid_ = false;
   std::int64_t settled_ = 0;

@@ -1,1 +1,1 @@
-deltamap_add_parts(types grid merge scan matching alignment delta_mapper coverage)
+deltamap_add_parts(types grid merge scan matching alignment delta_mapper auction coverage)

@@ -217,7 +217,8 @@ TEST(WavefrontPlannerTest, FieldMatchesReferenceDijkstra) {
         EXPECT_TRUE(std::isinf(f)) << x << "," << y;
       } else {
         ++reached;
-        EXPECT_NEAR(f, r, 1e-4 * (1.0 + r)) << x << "," << y;
+        // Integer step costs (1/1024 cell): a diagonal step is 0.011 % short at worst.
+        EXPECT_NEAR(f, r, 1.2e-4 * r + 1e-6) << x << "," << y;
       }
     }
   }
@@ -235,7 +236,7 @@ TEST(WavefrontPlannerTest, OpenFloorCostIsOctileDistance) {
   for (const CellIndex c : {CellIndex{40, 33}, CellIndex{5, 50}, CellIndex{31, 2}}) {
     const int dx = std::abs(c.cx - 30), dy = std::abs(c.cy - 30);
     const double octile = (std::max(dx, dy) - std::min(dx, dy) + std::sqrt(2.0) * std::min(dx, dy));
-    EXPECT_NEAR(planner.fieldAt(c), octile * kRes, 1e-4);
+    EXPECT_NEAR(planner.fieldAt(c), octile * kRes, 1.2e-4 * octile * kRes);
   }
 }
 
