@@ -481,7 +481,9 @@ core::Status validateMessage(const deltamap::auction_call_t& m) {
   const char* type = T::getTypeName();
   core::Status s = validateHeader(m.header);
   if (!s.isOk()) return s;
-  if (m.auction_id < 0 || m.goal_id < 0 || m.round < 0) return invalid(type, "negative id");
+  if (m.auction_id < 0 || m.goal_id < 0 || m.round < 0 || m.epoch < 0) {
+    return invalid(type, "negative id");
+  }
   if (!finiteWithin(m.goal_x_m, kMaxCoordinateM) || !finiteWithin(m.goal_y_m, kMaxCoordinateM)) {
     return invalid(type, "goal not finite or beyond 1e6 m");
   }
@@ -496,7 +498,9 @@ core::Status validateMessage(const deltamap::bid_t& m) {
   core::Status s = validateHeader(m.header);
   if (!s.isOk()) return s;
   if (!robotIdOk(m.auctioneer_id)) return invalid(type, "auctioneer_id out of range");
-  if (m.auction_id < 0 || m.goal_id < 0) return invalid(type, "negative id");
+  if (m.auction_id < 0 || m.goal_id < 0 || m.round < 0 || m.queue_length < 0) {
+    return invalid(type, "negative id");
+  }
   if (!(std::isfinite(m.cost_m) && m.cost_m >= 0.0)) return invalid(type, "cost_m not finite >= 0");
   return core::Status::ok();
 }
@@ -506,7 +510,9 @@ core::Status validateMessage(const deltamap::award_t& m) {
   const char* type = T::getTypeName();
   core::Status s = validateHeader(m.header);
   if (!s.isOk()) return s;
-  if (m.auction_id < 0 || m.goal_id < 0) return invalid(type, "negative id");
+  if (m.auction_id < 0 || m.goal_id < 0 || m.round < 0 || m.epoch < 0) {
+    return invalid(type, "negative id");
+  }
   if (!robotIdOk(m.winner_id)) return invalid(type, "winner_id out of range");
   if (!finiteWithin(m.goal_x_m, kMaxCoordinateM) || !finiteWithin(m.goal_y_m, kMaxCoordinateM)) {
     return invalid(type, "goal not finite or beyond 1e6 m");
@@ -525,7 +531,7 @@ core::Status validateMessage(const deltamap::award_ack_t& m) {
   core::Status s = validateHeader(m.header);
   if (!s.isOk()) return s;
   if (!robotIdOk(m.auctioneer_id)) return invalid(type, "auctioneer_id out of range");
-  if (m.auction_id < 0 || m.goal_id < 0) return invalid(type, "negative id");
+  if (m.auction_id < 0 || m.goal_id < 0 || m.round < 0) return invalid(type, "negative id");
   return core::Status::ok();
 }
 
@@ -540,7 +546,7 @@ core::Status validateMessage(const deltamap::goal_t& m) {
   if (!(robotIdOk(m.owner_id) || m.owner_id == header_t::OPERATOR_ID)) {
     return invalid(type, "owner_id out of range");
   }
-  if (m.goal_id < 0) return invalid(type, "negative goal_id");
+  if (m.goal_id < 0 || m.round < 0 || m.epoch < 0) return invalid(type, "negative goal_id");
   if (!finiteWithin(m.x_m, kMaxCoordinateM) || !finiteWithin(m.y_m, kMaxCoordinateM)) {
     return invalid(type, "goal not finite or beyond 1e6 m");
   }

@@ -264,6 +264,20 @@ TEST(CheckedDecodeTest, RefusesNonFinitePosesAndVelocities) {
                                      [&](deltamap::auction_call_t* m) { m->goal_x_m = nan; })));
   EXPECT_TRUE(refusedAsInvalid(
       decodeMutated(deltamap::testing::sampleGoal(), [&](deltamap::goal_t* m) { m->y_m = inf; })));
+  // The auction's epoch, round and queue fields (issue #14) are never negative.
+  using namespace deltamap::testing;  // NOLINT
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleAuctionCall(), [](deltamap::auction_call_t* m) { m->epoch = -1; })));
+  EXPECT_TRUE(
+      refusedAsInvalid(decodeMutated(sampleBid(), [](deltamap::bid_t* m) { m->round = -1; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleBid(), [](deltamap::bid_t* m) { m->queue_length = -2; })));
+  EXPECT_TRUE(
+      refusedAsInvalid(decodeMutated(sampleAward(), [](deltamap::award_t* m) { m->epoch = -3; })));
+  EXPECT_TRUE(refusedAsInvalid(
+      decodeMutated(sampleAwardAck(), [](deltamap::award_ack_t* m) { m->round = -1; })));
+  EXPECT_TRUE(
+      refusedAsInvalid(decodeMutated(sampleGoal(), [](deltamap::goal_t* m) { m->epoch = -1; })));
 }
 
 TEST(CheckedDecodeTest, RefusesTilesThatDoNotFitTheMap) {
