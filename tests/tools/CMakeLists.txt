@@ -1,1 +1,1 @@
-deltamap_add_parts(deltamap_map deltamap_replay)
+deltamap_add_parts(deltamap_map deltamap_replay deltamap_coverage)
