@@ -62,6 +62,9 @@ Status AuctionOptions::validate() const {
         "auction: max_rounds * (bid + attempts * ack timeouts) must be "
         "shorter than epoch_interval_s");
   }
+  if (!(std::isfinite(recently_reached_s) && recently_reached_s >= 0.0)) {
+    return invalidArgument("auction: recently_reached_s must be >= 0");
+  }
   if (!(std::isfinite(duplicate_radius_m) && duplicate_radius_m >= 0.0)) {
     return invalidArgument("auction: duplicate_radius_m must be >= 0");
   }
@@ -496,6 +499,7 @@ void AuctionAgent::onGoalStatus(const GoalStatus& s, TimestampUs now_us) {
   }
   if (s.state == GoalState::kReached || s.state == GoalState::kAbandoned) {
     removeLease(s.owner_id, s.goal_id);
+    if (s.state == GoalState::kReached) noteReached(s.x_m, s.y_m, now_us);
     return;
   }
   updateLease(s.robot_id, s.owner_id, s.goal_id, s.round, s.x_m, s.y_m, now_us);
@@ -544,13 +548,23 @@ void AuctionAgent::resolveDuplicate(std::int32_t holder, std::int32_t owner, std
   }
 }
 
-void AuctionAgent::goalReached(TimestampUs now_us) {
-  if (queue_length_ == 0) return;
-  sendStatus(queue_[0], GoalState::kReached);
+void AuctionAgent::completeGoal(int index, TimestampUs now_us) {
+  if (index < 0 || index >= queue_length_) return;
+  const HeldGoal g = queue_[static_cast<std::size_t>(index)];
+  sendStatus(g, GoalState::kReached);
+  noteReached(g.x_m, g.y_m, now_us);
   ++counters_.goals_reached;
-  removeQueued(0);
-  if (queue_length_ > 0) sendStatus(queue_[0], GoalState::kActive);
-  (void)now_us;
+  removeQueued(index);
+  if (index == 0 && queue_length_ > 0) sendStatus(queue_[0], GoalState::kActive);
+}
+
+void AuctionAgent::noteReached(double x, double y, TimestampUs now_us) {
+  if (!(options_.recently_reached_s > 0.0)) return;
+  Cooldown& c = reached_[static_cast<std::size_t>(next_reached_)];
+  next_reached_ = (next_reached_ + 1) % static_cast<int>(reached_.size());
+  c.x_m = x;
+  c.y_m = y;
+  c.until_us = now_us + secondsToUs(options_.recently_reached_s);
 }
 
 void AuctionAgent::abandonGoal(int index, TimestampUs now_us) {
@@ -645,6 +659,13 @@ int AuctionAgent::heldGoals(TimestampUs now_us, double* xy, int max_points) cons
     if (l.holder_id < 0 || l.holder_id == options_.self_id || l.expires_us <= now_us) continue;
     xy[2 * n] = l.x_m;
     xy[2 * n + 1] = l.y_m;
+    ++n;
+  }
+  for (const Cooldown& r : reached_) {
+    if (n >= max_points) break;
+    if (r.until_us <= now_us) continue;
+    xy[2 * n] = r.x_m;
+    xy[2 * n + 1] = r.y_m;
     ++n;
   }
   return n;

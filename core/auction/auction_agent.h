@@ -50,6 +50,9 @@ struct AuctionOptions {
   // auctioned it twice; the goal auctioned first (epoch, then auctioneer id, then goal id) is
   // kept and the other holder drops its own.
   double duplicate_radius_m = 1.0;
+  // Goals reached (by anyone, as heard) count as held for this long, so the next auctioneers do
+  // not send a robot back where one just looked (their own time-maps may not know it yet).
+  double recently_reached_s = 300.0;
   Status validate() const;
 };
 
@@ -140,8 +143,12 @@ class AuctionAgent {
   int queueLength() const { return queue_length_; }
   const HeldGoal& queued(int i) const { return queue_[static_cast<std::size_t>(i)]; }
   const HeldGoal* activeGoal() const { return queue_length_ > 0 ? &queue_[0] : nullptr; }
-  // The robot reached / gave up its active goal (or queued goal i): removed and announced.
-  void goalReached(TimestampUs now_us);
+  // The robot reached (covered) its active goal, or queued goal `index`: removed and announced
+  // as reached (others will not propose goals near it for recently_reached_s).
+  void goalReached(TimestampUs now_us) { completeGoal(0, now_us); }
+  void completeGoal(int index, TimestampUs now_us);
+  // The robot gives up queued goal `index` (no path, blocked): removed and announced as
+  // abandoned; it does not bid near it for abandon_cooldown_s.
   void abandonGoal(int index, TimestampUs now_us);
 
   // Outgoing messages since the last clearOutbox(), in order.
@@ -150,8 +157,8 @@ class AuctionAgent {
   void clearOutbox() { outbox_size_ = 0; }
   std::uint64_t outboxOverflows() const { return outbox_overflows_; }
 
-  // Goals held by others as last heard (live leases) and by this robot, x, y pairs into xy
-  // (capacity 2 * max_points). Returns the count.
+  // Goals held by others as last heard (live leases), by this robot, and reached within
+  // recently_reached_s, x, y pairs into xy (capacity 2 * max_points). Returns the count.
   int heldGoals(TimestampUs now_us, double* xy, int max_points) const;
   // True while this robot runs an epoch as auctioneer.
   bool auctioneering() const { return session_.active; }
@@ -231,11 +238,14 @@ class AuctionAgent {
   };
   std::array<Cooldown, 8> cooldowns_{};
   int next_cooldown_ = 0;
+  std::array<Cooldown, 32> reached_{};  // recently reached goals (until_us: when to forget)
+  int next_reached_ = 0;
+  void noteReached(double x, double y, TimestampUs now_us);
   std::vector<AuctionMessage> outbox_;
   int outbox_size_ = 0;
   std::uint64_t outbox_overflows_ = 0;
   std::array<double, 2 * kMaxEpochGoals> proposal_xy_{};
-  std::array<double, 2 * (kMaxLeases + kMaxQueue)> held_xy_{};
+  std::array<double, 2 * (kMaxLeases + kMaxQueue + 32)> held_xy_{};
   AuctionCounters counters_;
 };
 

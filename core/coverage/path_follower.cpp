@@ -43,7 +43,8 @@ Status PathFollowerOptions::validate() const {
   for (double v : positive) {
     if (!positiveFinite(v)) return invalidArgument("path follower options must be positive");
   }
-  const double non_negative[] = {avoid_margin_m, stop_buffer_m, progress_min_m, blocking_report_m};
+  const double non_negative[] = {avoid_margin_m,    stop_buffer_m,    progress_min_m,
+                                 blocking_report_m, dynamic_margin_m, static_tolerance_m};
   for (double v : non_negative) {
     if (!(std::isfinite(v) && v >= 0.0)) {
       return invalidArgument("path follower margins must be >= 0");
@@ -53,6 +54,12 @@ Status PathFollowerOptions::validate() const {
     return invalidArgument("path follower: v_samples in 2..50, w_samples in 2..100");
   }
   if (max_path_points < 2) return invalidArgument("max_path_points must be >= 2");
+  if (!(stop_share > 0.0 && stop_share <= 1.0))
+    return invalidArgument("stop_share must be in (0, 1]");
+  if (!(std::isfinite(memory_s) && memory_s >= 0.0 && std::isfinite(memory_radius_m) &&
+        memory_radius_m >= 0.0)) {
+    return invalidArgument("memory_s and memory_radius_m must be >= 0");
+  }
   if (turn_in_place_rad > kPi) return invalidArgument("turn_in_place_rad must be <= pi");
   return Status::ok();
 }
@@ -159,11 +166,11 @@ double PathFollower::freeDistance(double v_mps, double w_radps, const double* xy
   if (v_mps <= 1e-9) return max_m;  // a disk turning on the spot sweeps nothing new
   double free = max_m;
   // A point already inside the clearance (a wall brushed, a robot that came close) may come at
-  // most 1 cm closer and never within hard_m, so motions that keep or grow the distance stay
-  // allowed.
+  // most 5 mm closer (range noise) and never within hard_m, so motions that keep or grow the
+  // distance stay allowed.
   auto effective = [&](double px, double py) {
     const double now = std::hypot(px, py);
-    return now >= clearance_m ? clearance_m : std::max(hard_m, now - 0.01);
+    return now >= clearance_m ? clearance_m : std::max(hard_m, now - 0.005);
   };
   if (std::abs(w_radps) < 1e-4 * std::max(v_mps, 1e-3)) {
     // Straight ahead along +x.
@@ -215,6 +222,145 @@ double PathFollower::freeDistance(double v_mps, double w_radps, const double* xy
   return std::max(0.0, free);
 }
 
+bool PathFollower::isStatic(double map_x, double map_y) const {
+  if (static_clearance_ == nullptr) return true;
+  const CellIndex c = static_geometry_.worldToCell(map_x, map_y);
+  if (!static_geometry_.contains(c)) return true;  // beyond the map: walls
+  return static_clearance_[static_geometry_.linear(c)] <= options_.static_tolerance_m;
+}
+
+void PathFollower::addPoint(double x, double y, double map_x, double map_y) {
+  if (isStatic(map_x, map_y)) {
+    points_[static_cast<std::size_t>(2 * point_count_)] = x;
+    points_[static_cast<std::size_t>(2 * point_count_ + 1)] = y;
+    ++point_count_;
+  } else {
+    dynamic_points_[static_cast<std::size_t>(2 * dynamic_count_)] = x;
+    dynamic_points_[static_cast<std::size_t>(2 * dynamic_count_ + 1)] = y;
+    ++dynamic_count_;
+  }
+}
+
+void PathFollower::loadScan(const Pose2& T_map_robot, const Scan& scan, const Pose2& T_robot_laser,
+                            TimestampUs now_us) {
+  // Laser returns in the robot frame; the near ones are remembered in the map frame.
+  point_count_ = 0;
+  dynamic_count_ = 0;
+  const double r_mem = options_.memory_radius_m;
+  for (int i = 0; i < scan.beam_count && i < kMaxBeams; ++i) {
+    if (!scan.hasReturn(i)) continue;
+    const double r = scan.ranges_m[static_cast<std::size_t>(i)];
+    const double a = scan.angle(i);
+    double x, y, mx, my;
+    T_robot_laser.transformPoint(r * std::cos(a), r * std::sin(a), &x, &y);
+    T_map_robot.transformPoint(x, y, &mx, &my);
+    addPoint(x, y, mx, my);
+    if (options_.memory_s > 0.0 && x * x + y * y <= r_mem * r_mem) {
+      Remembered& m = memory_[static_cast<std::size_t>(memory_next_)];
+      memory_next_ = (memory_next_ + 1) % kMemory;
+      m.x_m = mx;
+      m.y_m = my;
+      m.stamp_us = now_us;
+    }
+  }
+  if (!(options_.memory_s > 0.0) || scan.beam_count < 2) return;
+  // Remembered returns that the laser cannot see now (outside its field of view).
+  const double fov_lo = scan.angle_min_rad, fov_hi = scan.angle(scan.beam_count - 1);
+  const Pose2 T_robot_map = T_map_robot.inverse();
+  const Pose2 T_laser_robot = T_robot_laser.inverse();
+  const TimestampUs oldest = now_us - secondsToUs(options_.memory_s);
+  for (const Remembered& m : memory_) {
+    if (m.stamp_us < oldest || m.stamp_us >= now_us) continue;
+    double x, y;
+    T_robot_map.transformPoint(m.x_m, m.y_m, &x, &y);
+    if (x * x + y * y > r_mem * r_mem) continue;
+    double lx, ly;
+    T_laser_robot.transformPoint(x, y, &lx, &ly);
+    const double bearing = std::atan2(ly, lx);
+    if (bearing >= fov_lo && bearing <= fov_hi) continue;  // in view: the scan says what is there
+    addPoint(x, y, m.x_m, m.y_m);
+  }
+}
+
+bool PathFollower::chooseCommand(double v_des, double w_des, double dt, double lx, double ly,
+                                 double dist, double* v_out, double* w_out) const {
+  const PathFollowerOptions& o = options_;
+  const double dv_up = o.max_accel_mps2 * dt, dv_down = o.max_decel_mps2 * dt;
+  const double dw = o.max_angular_accel_radps2 * dt;
+  // Dynamic window: commands reachable within dt, checked against the scan.
+  const double v_lo = std::max(0.0, v_cmd_ - dv_down), v_hi = std::min(o.max_v_mps, v_cmd_ + dv_up);
+  const double w_lo = std::max(-o.max_w_radps, w_cmd_ - dw);
+  const double w_hi = std::min(o.max_w_radps, w_cmd_ + dw);
+  const double clearance = o.robot_radius_m + o.avoid_margin_m;
+  const double dynamic_clearance = o.robot_radius_m + o.dynamic_margin_m;
+  auto admissible = [&](double v, double w, double* free_out) {
+    const double stop = v * v / (2.0 * o.max_decel_mps2) + o.stop_buffer_m;
+    const double check = std::max(v * o.horizon_s, stop / o.stop_share + 0.1);
+    const double free = std::min(
+        freeDistance(v, w, points_.data(), point_count_, clearance, o.robot_radius_m + 0.04, check),
+        freeDistance(v, w, dynamic_points_.data(), dynamic_count_, dynamic_clearance,
+                     o.robot_radius_m + 0.5 * o.dynamic_margin_m, check));
+    *free_out = free;
+    if (v <= 1e-9) return true;
+    return v <=
+           std::sqrt(2.0 * o.max_decel_mps2 * std::max(0.0, o.stop_share * free - o.stop_buffer_m));
+  };
+  const double v_want = std::clamp(v_des, v_lo, v_hi), w_want = std::clamp(w_des, w_lo, w_hi);
+  double free_want = 0.0;
+  if (admissible(v_want, w_want, &free_want)) {
+    *v_out = v_want;
+    *w_out = w_want;
+    return true;
+  }
+  double best_v = v_lo, best_w = w_want, best_cost = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < o.v_samples; ++i) {
+    const double v = v_lo + (v_hi - v_lo) * i / (o.v_samples - 1);
+    for (int j = 0; j <= o.w_samples; ++j) {
+      // The last sample is the wanted turn rate itself.
+      const double w = j < o.w_samples ? w_lo + (w_hi - w_lo) * j / (o.w_samples - 1) : w_want;
+      double free = 0.0;
+      if (!admissible(v, w, &free)) continue;
+      const double ev = (v - v_des) / o.max_v_mps, ew = (w - w_des) / o.max_w_radps;
+      double cost = ev * ev + 0.5 * ew * ew;
+      if (dist > 0.0) {
+        // Progress towards the target along the arc, as far as the arc is free within the
+        // horizon; closeness to the wanted command breaks ties.
+        const double s = std::min(v * o.horizon_s, std::max(0.0, free - o.stop_buffer_m));
+        double ex = s, ey = 0.0;
+        if (std::abs(w) > 1e-6 && v > 1e-9) {
+          const double radius = v / w, turn = s / radius;
+          ex = radius * std::sin(turn);
+          ey = radius * (1.0 - std::cos(turn));
+        }
+        cost = -(dist - std::hypot(lx - ex, ly - ey)) + 0.05 * cost;
+      }
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_v = v;
+        best_w = w;
+      }
+    }
+  }
+  *v_out = best_v;
+  *w_out = best_w;
+  return false;
+}
+
+void PathFollower::filterCommand(double v_want, double w_want, const Pose2& T_map_robot,
+                                 const Scan& scan, const Pose2& T_robot_laser, TimestampUs now_us,
+                                 double* v_mps, double* w_radps) {
+  double dt = last_us_ >= 0 ? usToSeconds(now_us - last_us_) : 0.1;
+  if (!(dt > 0.0)) dt = 0.1;
+  dt = std::clamp(dt, 0.02, 0.5);
+  last_us_ = now_us;
+  loadScan(T_map_robot, scan, T_robot_laser, now_us);
+  const double v = std::isfinite(v_want) ? std::max(0.0, v_want) : 0.0;  // no reversing blind
+  const double w = std::isfinite(w_want) ? w_want : 0.0;
+  chooseCommand(v, w, dt, 0.0, 0.0, 0.0, &v_cmd_, &w_cmd_);
+  *v_mps = v_cmd_;
+  *w_radps = w_cmd_;
+}
+
 FollowerState PathFollower::update(const Pose2& T_map_robot, const Scan& scan,
                                    const Pose2& T_robot_laser, TimestampUs now_us, double* v_mps,
                                    double* w_radps) {
@@ -224,21 +370,10 @@ FollowerState PathFollower::update(const Pose2& T_map_robot, const Scan& scan,
   last_us_ = now_us;
   pose_ = T_map_robot;
   const PathFollowerOptions& o = options_;
-  const double dv_up = o.max_accel_mps2 * dt, dv_down = o.max_decel_mps2 * dt;
+  const double dv_down = o.max_decel_mps2 * dt;
   const double dw = o.max_angular_accel_radps2 * dt;
 
-  // Laser returns in the robot frame.
-  point_count_ = 0;
-  for (int i = 0; i < scan.beam_count && i < kMaxBeams; ++i) {
-    if (!scan.hasReturn(i)) continue;
-    const double r = scan.ranges_m[static_cast<std::size_t>(i)];
-    const double a = scan.angle(i);
-    double x, y;
-    T_robot_laser.transformPoint(r * std::cos(a), r * std::sin(a), &x, &y);
-    points_[static_cast<std::size_t>(2 * point_count_)] = x;
-    points_[static_cast<std::size_t>(2 * point_count_ + 1)] = y;
-    ++point_count_;
-  }
+  loadScan(T_map_robot, scan, T_robot_laser, now_us);
 
   auto brake = [&]() {
     v_cmd_ = approach(v_cmd_, 0.0, dv_down);
@@ -284,55 +419,8 @@ FollowerState PathFollower::update(const Pose2& T_map_robot, const Scan& scan,
     }
   }
 
-  // Dynamic window: commands reachable within dt, checked against the scan.
-  const double v_lo = std::max(0.0, v_cmd_ - dv_down), v_hi = std::min(o.max_v_mps, v_cmd_ + dv_up);
-  const double w_lo = std::max(-o.max_w_radps, w_cmd_ - dw);
-  const double w_hi = std::min(o.max_w_radps, w_cmd_ + dw);
-  const double clearance = o.robot_radius_m + o.avoid_margin_m;
-  auto admissible = [&](double v, double w, double* free_out) {
-    const double stop = v * v / (2.0 * o.max_decel_mps2) + o.stop_buffer_m;
-    const double check = std::max(v * o.horizon_s, stop + 0.1);
-    const double free =
-        freeDistance(v, w, points_.data(), point_count_, clearance, o.robot_radius_m + 0.02, check);
-    *free_out = free;
-    if (v <= 1e-9) return true;
-    return v <= std::sqrt(2.0 * o.max_decel_mps2 * std::max(0.0, free - o.stop_buffer_m));
-  };
-  const double v_want = std::clamp(v_des, v_lo, v_hi), w_want = std::clamp(w_des, w_lo, w_hi);
-  double free_want = 0.0;
-  const bool want_ok = admissible(v_want, w_want, &free_want);
-  double best_v = v_lo, best_w = w_want, best_cost = std::numeric_limits<double>::infinity();
-  if (want_ok) {
-    best_v = v_want;
-    best_w = w_want;
-  } else {
-    for (int i = 0; i < o.v_samples; ++i) {
-      const double v = v_lo + (v_hi - v_lo) * i / (o.v_samples - 1);
-      for (int j = 0; j <= o.w_samples; ++j) {
-        // The last sample is the wanted turn rate itself.
-        const double w = j < o.w_samples ? w_lo + (w_hi - w_lo) * j / (o.w_samples - 1) : w_want;
-        double free = 0.0;
-        if (!admissible(v, w, &free)) continue;
-        // Progress towards the carrot along the arc, as far as the arc is free within the
-        // horizon; closeness to the pursuit command breaks ties.
-        const double s = std::min(v * o.horizon_s, std::max(0.0, free - o.stop_buffer_m));
-        double ex = s, ey = 0.0;
-        if (std::abs(w) > 1e-6 && v > 1e-9) {
-          const double radius = v / w, turn = s / radius;
-          ex = radius * std::sin(turn);
-          ey = radius * (1.0 - std::cos(turn));
-        }
-        const double progress = dist - std::hypot(lx - ex, ly - ey);
-        const double ev = (v - v_des) / o.max_v_mps, ew = (w - w_des) / o.max_w_radps;
-        const double cost = -progress + 0.05 * (ev * ev + 0.5 * ew * ew);
-        if (cost < best_cost) {
-          best_cost = cost;
-          best_v = v;
-          best_w = w;
-        }
-      }
-    }
-  }
+  double best_v = 0.0, best_w = 0.0;
+  const bool want_ok = chooseCommand(v_des, w_des, dt, lx, ly, dist, &best_v, &best_w);
   v_cmd_ = best_v;
   w_cmd_ = best_w;
   *v_mps = v_cmd_;
@@ -349,15 +437,18 @@ FollowerState PathFollower::update(const Pose2& T_map_robot, const Scan& scan,
   if (stuck || no_progress) {
     state_ = FollowerState::kBlocked;
     blocking_count_ = 0;
-    for (int k = 0; k < point_count_; ++k) {
-      const double px = points_[static_cast<std::size_t>(2 * k)];
-      const double py = points_[static_cast<std::size_t>(2 * k + 1)];
+    for (int k = 0; k < point_count_ + dynamic_count_; ++k) {
+      const bool dyn = k >= point_count_;
+      const int j = dyn ? k - point_count_ : k;
+      const double px = (dyn ? dynamic_points_ : points_)[static_cast<std::size_t>(2 * j)];
+      const double py = (dyn ? dynamic_points_ : points_)[static_cast<std::size_t>(2 * j + 1)];
       if (px < -0.1 || std::hypot(px, py) > o.blocking_report_m) continue;
       double mx, my;
       T_map_robot.transformPoint(px, py, &mx, &my);
       blocking_[static_cast<std::size_t>(2 * blocking_count_)] = mx;
       blocking_[static_cast<std::size_t>(2 * blocking_count_ + 1)] = my;
       ++blocking_count_;
+      if (blocking_count_ >= kMaxBeams) break;
     }
     return brake();
   }

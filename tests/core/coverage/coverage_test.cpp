@@ -15,10 +15,12 @@
 #include <opencv2/ximgproc.hpp>
 
 #include "core/coverage/coverage_goals.h"
+#include "core/coverage/coverage_motion.h"
 #include "core/coverage/path_follower.h"
 #include "core/coverage/thinning.h"
 #include "core/coverage/wavefront_planner.h"
 #include "core/grid/ray_tracer.h"
+#include "core/grid/scan_insertion.h"
 #include "core/grid/time_map.h"
 #include "tests/support/allocation_counter.h"
 
@@ -511,7 +513,7 @@ double bruteFreeDistance(double v, double w, double px, double py, double r, dou
   for (double s = 0.0; s <= max_m; s += step) {
     const double d = std::hypot(px - x, py - y);
     if (d0 >= r && d < r) return s;
-    if (d0 < r && d < d0 - 0.01) return s;
+    if (d0 < r && d < d0 - 0.005) return s;
     const double k = w / v;
     x += step * std::cos(th + 0.5 * k * step);
     y += step * std::sin(th + 0.5 * k * step);
@@ -539,10 +541,12 @@ TEST(PathFollowerTest, FreeDistanceMatchesBruteForce) {
   EXPECT_NEAR(PathFollower::freeDistance(0.5, 0.0, ahead, 1, 0.33, 0.27, 5.0), 1.67, 1e-9);
   EXPECT_DOUBLE_EQ(PathFollower::freeDistance(0.0, 0.8, ahead, 1, 0.33, 0.27, 5.0), 5.0);
   // A point already inside the clearance blocks motion towards it, not away from it.
-  // (0.1, -0.29) is 0.307 m away; straight on it would come to 0.29 m, a left turn keeps 0.298.
-  const double beside[2] = {0.1, -0.29};
-  EXPECT_LT(PathFollower::freeDistance(0.3, 0.0, beside, 1, 0.33, 0.27, 5.0), 0.05);
+  // A point 0.30 m to the right: driving on or turning away keeps the distance, turning into it
+  // closes in.
+  const double beside[2] = {0.0, -0.30};
+  EXPECT_GT(PathFollower::freeDistance(0.3, 0.0, beside, 1, 0.33, 0.27, 5.0), 1.0);
   EXPECT_GT(PathFollower::freeDistance(0.3, 1.0, beside, 1, 0.33, 0.27, 5.0), 1.0);
+  EXPECT_LT(PathFollower::freeDistance(0.3, -2.0, beside, 1, 0.33, 0.27, 5.0), 0.1);
   const double behind[2] = {-0.2, 0.1};
   EXPECT_DOUBLE_EQ(PathFollower::freeDistance(0.3, 0.0, behind, 1, 0.33, 0.27, 5.0), 5.0);
 }
@@ -743,6 +747,137 @@ TEST(PathFollowerTest, RefusesBadPathsAndUpdatesWithoutAllocating) {
   }
   EXPECT_EQ(allocations, 0);
   EXPECT_GT(v, 0.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Coverage motion: two robots, the auction between them, driving to the stale areas
+
+// Delivers one robot's auction outbox to the others (no loss).
+void route(std::vector<std::unique_ptr<CoverageMotion>>* robots, TimestampUs now) {
+  for (std::size_t from = 0; from < robots->size(); ++from) {
+    AuctionAgent& a = (*robots)[from]->auction();
+    std::vector<AuctionMessage> out;
+    for (int i = 0; i < a.outboxSize(); ++i) out.push_back(a.outboxMessage(i));
+    a.clearOutbox();
+    for (const AuctionMessage& m : out) {
+      for (std::size_t to = 0; to < robots->size(); ++to) {
+        if (to == from || (m.to >= 0 && m.to != static_cast<int>(to))) continue;
+        AuctionAgent& b = (*robots)[to]->auction();
+        switch (m.type) {
+          case AuctionMessageType::kCall:
+            b.onCall(m.call, now);
+            break;
+          case AuctionMessageType::kBid:
+            b.onBid(m.bid, now);
+            break;
+          case AuctionMessageType::kAward:
+            b.onAward(m.award, now);
+            break;
+          case AuctionMessageType::kAck:
+            b.onAck(m.ack, now);
+            break;
+          case AuctionMessageType::kGoalStatus:
+            b.onGoalStatus(m.status, now);
+            break;
+        }
+      }
+    }
+  }
+}
+
+TEST(CoverageMotionTest, TwoRobotsCoverDifferentStaleAreasSafely) {
+  // 20 x 20 m room with a 6 x 6 m block; everything stale but the middle band.
+  const int n = 2;
+  TriStateGrid truth = makeRoom(400, 400);
+  fillRect(&truth, 7.0, 7.0, 13.0, 13.0, kOcc);
+  OccupancyGrid map(truth.geometry, OccupancyGridOptions{});
+  ASSERT_TRUE(map.fromTriState(truth).isOk());
+  std::vector<std::unique_ptr<TimeMap>> time_maps;
+  std::vector<std::unique_ptr<CoverageMotion>> robots;
+  ScanInsertionOptions rays;
+  rays.update_occupancy = false;
+  ScanInserter inserter(truth.geometry, rays);
+  for (int i = 0; i < n; ++i) {
+    time_maps.push_back(std::make_unique<TimeMap>(truth.geometry, TimeMapOptions{}));
+    for (std::int64_t c = 0; c < truth.geometry.cellCount(); ++c) {
+      double x, y;
+      truth.geometry.cellCenter(truth.geometry.fromLinear(c), &x, &y);
+      time_maps.back()->setValue(c, (x > 6.0 && x < 14.0) ? 1.0 : 0.05);
+    }
+    CoverageMotionOptions o;
+    o.auction.self_id = i;
+    o.auction.team_ids = {0, 1};
+    o.auction.first_epoch_delay_s = 1.0;
+    o.auction.epoch_interval_s = 30.0;
+    o.map_refresh_s = 1000.0;  // the map does not change here
+    o.goals.min_goal_separation_m = 4.0;
+    auto motion = CoverageMotion::create(o, truth.geometry);
+    ASSERT_TRUE(motion.isOk()) << motion.status().toString();
+    robots.push_back(std::move(*motion));
+    robots.back()->start(0);
+  }
+  // Robot 0 bottom left, robot 1 top right.
+  std::vector<FollowerSim> sims(n);
+  sims[0].pose = {2.0, 2.0, 0.0};
+  sims[1].pose = {18.0, 18.0, kPi};
+  for (FollowerSim& s : sims) s.world = truth;
+  std::int64_t allocations_following = 0;
+  int scans_following = 0;
+  double min_robot_distance = 1e9;
+  std::vector<double> goal_x(n, -1.0);
+  Scan scan;
+  for (int k = 0; k < 1500; ++k) {  // 150 s at 10 Hz
+    const TimestampUs now = secondsToUs(0.1 * k);
+    for (int i = 0; i < n; ++i) {
+      FollowerSim& s = sims[static_cast<std::size_t>(i)];
+      s.scanAt(&scan);
+      scan.stamp_us = now;
+      if (k > 0) time_maps[static_cast<std::size_t>(i)]->step(0.1);
+      inserter.insert(s.pose.compose(s.T_robot_laser), scan, nullptr,
+                      time_maps[static_cast<std::size_t>(i)].get());
+      CoverageMotion& m = *robots[static_cast<std::size_t>(i)];
+      const bool was_following = m.followerState() == FollowerState::kFollowing;
+      const std::uint64_t plans = m.stats().paths_planned;
+      double v = 0.0, w = 0.0;
+      std::int64_t allocated = 0;
+      {
+        testing_support::AllocationScope scope;
+        m.onScan(map, *time_maps[static_cast<std::size_t>(i)], s.pose, true, scan, s.T_robot_laser,
+                 now, 0.0, 0.0, &v, &w);
+        allocated = scope.count();
+      }
+      if (m.auction().activeGoal() != nullptr)
+        goal_x[static_cast<std::size_t>(i)] = m.auction().activeGoal()->x_m;
+      // A scan that only follows (no new plan, no epoch of its own) allocates nothing.
+      if (was_following && m.followerState() == FollowerState::kFollowing &&
+          m.stats().paths_planned == plans && !m.auction().auctioneering()) {
+        allocations_following += allocated;
+        ++scans_following;
+      }
+      for (int j = 0; j < 10; ++j) {
+        s.pose.x_m += 0.01 * v * std::cos(s.pose.theta_rad);
+        s.pose.y_m += 0.01 * v * std::sin(s.pose.theta_rad);
+        s.pose.theta_rad = normalizeAngle(s.pose.theta_rad + 0.01 * w);
+      }
+      s.min_clearance_m = std::min(s.min_clearance_m, s.clearance());
+    }
+    route(&robots, now);
+    min_robot_distance = std::min(
+        min_robot_distance,
+        std::hypot(sims[0].pose.x_m - sims[1].pose.x_m, sims[0].pose.y_m - sims[1].pose.y_m));
+  }
+  for (int i = 0; i < n; ++i) {
+    const CoverageMotionStats& st = robots[static_cast<std::size_t>(i)]->stats();
+    EXPECT_GE(st.goals_started, 1u) << "robot " << i;
+    EXPECT_GE(st.goals_reached + st.goals_covered, 1u) << "robot " << i;
+    EXPECT_EQ(st.goals_abandoned, 0u) << "robot " << i;
+    EXPECT_GT(sims[static_cast<std::size_t>(i)].min_clearance_m, 0.25) << "robot " << i;
+  }
+  // The robots went to opposite sides (the stale areas are left and right of the band).
+  EXPECT_GT(std::abs(goal_x[0] - goal_x[1]), 4.0);
+  EXPECT_GT(min_robot_distance, 0.5);
+  EXPECT_GT(scans_following, 100);
+  EXPECT_EQ(allocations_following, 0);
 }
 
 }  // namespace
