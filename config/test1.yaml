@@ -26,7 +26,13 @@ scenario:
   odometry: {wheel_base_m: 0.3315}
   laser: {beam_count: 181, range_max_m: 8.183, noise_sigma_m: 0.01, rate_hz: 10}
   time_map: {forgetting_time_s: 600}
+  # The rovers wander (obstacle avoidance) for the first 60 s, then cover (paper §4, §5):
+  # time-map skeleton goals, the distributed auction, wavefront paths, the path follower.
+  # config/test1-wander.yaml is test 1 with the wander throughout (the comparison baseline).
   robots:
-    - {name: r1, start: [2.5, 2.5, 0], brain: delta_mapper}
-    - {name: r2, start: [17.5, 17.5, 90], brain: delta_mapper}
-    - {name: r3, start: [32.5, 32.5, 180], brain: delta_mapper}
+    - {name: r1, start: [2.5, 2.5, 0], brain: delta_mapper,
+       brain_options: {coverage: {enabled: true}}}
+    - {name: r2, start: [17.5, 17.5, 90], brain: delta_mapper,
+       brain_options: {coverage: {enabled: true}}}
+    - {name: r3, start: [32.5, 32.5, 180], brain: delta_mapper,
+       brain_options: {coverage: {enabled: true}}}

@@ -28,16 +28,21 @@ scenario:
   odometry: {wheel_base_m: 0.3315}
   laser: {beam_count: 181, range_max_m: 8.183, noise_sigma_m: 0.01, rate_hz: 10}
   time_map: {forgetting_time_s: 600}
+  # The rovers wander for the first 60 s, then cover (paper §4): time-map skeleton goals, the
+  # distributed auction, wavefront paths; a lost robot falls back to the wander.
   robots:
     - name: r1
       start: [2.5, 2.5, 0]
       brain: delta_mapper
+      brain_options: {coverage: {enabled: true}}
       role: {delta_mapping: true, send_maps: true, receive_maps: true}
     - name: r2
       start: [17.5, 17.5, 90]
       brain: delta_mapper
+      brain_options: {coverage: {enabled: true}}
       role: {delta_mapping: false, send_maps: false, receive_maps: true}
     - name: r3
       start: [32.5, 32.5, 180]
       brain: delta_mapper
+      brain_options: {coverage: {enabled: true}}
       role: {delta_mapping: false, send_maps: false, receive_maps: false}

@@ -17,6 +17,7 @@
 #include "hal/files/map_png.h"
 #include "hal/files/ros_map.h"
 #include "hal/interfaces/clock.h"
+#include "simulator/batch_runner/coverage_record.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/dynamics/diff_drive.h"
 #include "simulator/sensors/encoder_model.h"
@@ -435,6 +436,16 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     }
   } closer{&robots};
 
+  // The team's coverage against the ground truth (coverage.csv, coverage_team.yaml).
+  TeamCoverageRecorder coverage(world.geometry(), scenario.time_map, n,
+                                scenario.dynamics.robot_radius_m);
+  std::vector<core::Pose2> true_poses(static_cast<std::size_t>(n));
+  std::vector<const core::TimeMap*> robot_time_maps(static_cast<std::size_t>(n));
+  auto sampleCoverage = [&]() {
+    for (int i = 0; i < n; ++i) robot_time_maps[i] = robots[i]->brain->timeMap();
+    coverage.sample(now_us, world.truth(), robot_time_maps);
+  };
+
   std::vector<NetworkMessage> inbox;
   core::Scan scan;
   core::TriStateGrid scratch;
@@ -499,6 +510,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
 
   record(0);
   scoreMaps(0);
+  sampleCoverage();
   for (std::int64_t step = 1; step <= total_steps; ++step) {
     // 1. Physics, encoders and firmware odometry of every robot, then the forklift.
     MapChange change;
@@ -509,9 +521,11 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       const DiffDriveState& st = r.hw->drive->state();
       r.distance_m += std::hypot(st.pose.x_m - r.last_pose.x_m, st.pose.y_m - r.last_pose.y_m);
       r.last_pose = st.pose;
+      true_poses[i] = st.pose;
       if (r.hw->drive->stalled() && !r.was_stalled) ++r.stall_events;
       r.was_stalled = r.hw->drive->stalled();
     }
+    coverage.onStep(true_poses.data(), n);
     // 2. The forklift's change, if any, in the records.
     if (changed) {
       const int idx = static_cast<int>(forklift.log().size()) - 1;
@@ -539,6 +553,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
         }
         r.laser_seen_stamp_us = now_us;
         r.laser_seen_inserter->insert(T_world_laser, scan, nullptr, r.laser_seen.get());
+        coverage.onScan(T_world_laser, scan, now_us);
         r.laser_device.deliver(scan);
       }
       // 4. The robot's software: drain the HAL, run the brain, send its command back.
@@ -573,7 +588,10 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
                                 world.truth(), *map, *rp->laser_seen);
       }
     }
-    if (step % accept_every == 0) scoreMaps(step);
+    if (step % accept_every == 0) {
+      scoreMaps(step);
+      sampleCoverage();
+    }
     if (options.write_maps && snapshot_every > 0 && step % snapshot_every == 0 &&
         step != total_steps) {
       char suffix[32];
@@ -587,7 +605,10 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     if ((step & 1023) == 0) progress.update(core::usToSeconds(now_us), false);
   }
   progress.update(core::usToSeconds(now_us), true);
-  if (total_steps % accept_every != 0) scoreMaps(total_steps);
+  if (total_steps % accept_every != 0) {
+    scoreMaps(total_steps);
+    sampleCoverage();
+  }
 
   // Outputs of the run.
   for (auto& r : robots) {
@@ -634,10 +655,20 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   if (!s) return s;
   for (auto& r : robots) {
     const std::string audit = r->brain->auditCsv();
-    if (audit.empty()) continue;
-    s = writeFile(run_dir + "/audit_" + r->spec.name + ".csv", audit);
-    if (!s) return s;
+    if (!audit.empty()) {
+      s = writeFile(run_dir + "/audit_" + r->spec.name + ".csv", audit);
+      if (!s) return s;
+    }
+    for (const auto& [name, text] : r->brain->extraOutputs()) {
+      s = writeFile(run_dir + "/" + name, text);
+      if (!s) return s;
+    }
   }
+  s = writeFile(run_dir + "/coverage.csv", coverage.csv());
+  if (!s) return s;
+  s = writeFile(run_dir + "/coverage_team.yaml",
+                coverage.summaryYaml(scenario.time_map.forgetting_time_s));
+  if (!s) return s;
   if (options.write_maps) {
     for (auto& r : robots) {
       s = saveRobotMaps(*r, run_dir, "");

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "simulator/batch_runner/coverage_link.h"
+
 namespace deltamap::sim {
 namespace {
 
@@ -95,7 +97,7 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
     return core::invalidArgument("delta_mapper brain needs the initial map");
   }
   YAML::Node extra;
-  auto wander = parseWanderOptions(context.options, {"forgetting_time_s"}, &extra);
+  auto wander = parseWanderOptions(context.options, {"forgetting_time_s", "coverage"}, &extra);
   if (!wander) return core::invalidArgument("delta_mapper " + wander.status().message());
   core::DeltaMapperOptions o;
   o.time_map = context.time_map;
@@ -116,7 +118,36 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
   if (!s) return s;
   auto mapper = core::DeltaMapper::create(o, initial);
   if (!mapper) return mapper.status();
-  return std::unique_ptr<RobotBrain>(new DeltaMapperBrain(context, *wander, std::move(*mapper)));
+  std::unique_ptr<DeltaMapperBrain> brain(
+      new DeltaMapperBrain(context, *wander, std::move(*mapper)));
+  if (extra["coverage"]) {
+    auto coverage = parseCoverageOptions(extra["coverage"], context);
+    if (!coverage) return core::invalidArgument("delta_mapper " + coverage.status().message());
+    auto link = CoverageLink::create(context, *coverage, initial.geometry());
+    if (!link) return link.status();
+    brain->coverage_ = std::move(*link);
+  }
+  return std::unique_ptr<RobotBrain>(std::move(brain));
+}
+
+DeltaMapperBrain::~DeltaMapperBrain() = default;
+
+void DeltaMapperBrain::velocityCommand(double* v_mps, double* w_radps) {
+  if (coverage_ != nullptr && coverage_->enabled()) {
+    coverage_->command(v_mps, w_radps);  // coverage, or the wander through its safety filter
+  } else {
+    policy_.command(v_mps, w_radps);
+  }
+}
+
+void DeltaMapperBrain::onStall() {
+  policy_.onStall();
+  if (coverage_ != nullptr) coverage_->onStall();
+}
+
+std::vector<std::pair<std::string, std::string>> DeltaMapperBrain::extraOutputs() const {
+  if (coverage_ == nullptr) return {};
+  return {{"coverage_" + context_.robot_name + ".yaml", coverage_->summaryYaml()}};
 }
 
 void DeltaMapperBrain::onOdometry(const core::Odometry& odometry) {
@@ -139,6 +170,12 @@ void DeltaMapperBrain::onScan(const core::Scan& scan, const core::Odometry& odom
   }
   mapper_->onScan(scan);
   policy_.onScan(scan);
+  if (coverage_ != nullptr) {
+    double v = 0.0, w = 0.0;
+    policy_.command(&v, &w);
+    coverage_->onScan(mapper_->map(), mapper_->timeMap(), estimatedPose(),
+                      mapper_->estimate().state == core::TrackingState::kTracking, scan, v, w);
+  }
   if (mapper_->phase() == core::DeltaMapperPhase::kJobReady) runJobAndAudit(scan);
   dispatchDirtyTiles();
 }
@@ -251,7 +288,8 @@ void DeltaMapperBrain::dispatchDirtyTiles() {
   tiles.clearDirty();
 }
 
-void DeltaMapperBrain::onPeerMessage(int /*from*/, const std::uint8_t* data, std::size_t size) {
+void DeltaMapperBrain::onPeerMessage(int from, const std::uint8_t* data, std::size_t size) {
+  if (coverage_ != nullptr && coverage_->onPeerMessage(from, data, size)) return;
   core::PeerTile tile;
   const core::Status s =
       decodeMapTile(data, size, mapper_->map().geometry(), static_cast<int>(rx_times_.size()),

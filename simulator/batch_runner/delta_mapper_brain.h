@@ -11,6 +11,8 @@
 
 namespace deltamap::sim {
 
+class CoverageLink;
+
 // Counters of the Δ-mapping brain (beyond DeltaMapper's own).
 struct DeltaMapperBrainStats {
   std::uint64_t jobs_run = 0;
@@ -38,15 +40,19 @@ core::Status decodeMapTile(const std::uint8_t* data, std::size_t size,
 class DeltaMapperBrain final : public RobotBrain {
  public:
   static core::Result<std::unique_ptr<RobotBrain>> create(const BrainContext& context);
+  ~DeltaMapperBrain() override;
 
   void onScan(const core::Scan& scan, const core::Odometry& odometry) override;
   void onOdometry(const core::Odometry& odometry) override;
   void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override;
   core::Pose2 estimatedPose() const override;
-  void velocityCommand(double* v_mps, double* w_radps) override { policy_.command(v_mps, w_radps); }
+  // With brain_options.coverage: the coverage motion's command, or the wander's through the
+  // follower's safety filter; else the wander's.
+  void velocityCommand(double* v_mps, double* w_radps) override;
   const core::OccupancyGrid* map() const override { return &mapper_->map(); }
   const core::TimeMap* timeMap() const override { return &mapper_->timeMap(); }
-  void onStall() override { policy_.onStall(); }
+  void onStall() override;
+  std::vector<std::pair<std::string, std::string>> extraOutputs() const override;
   const DeltaMapperBrainStats& stats() const { return stats_; }
   // One row per local Δ-mapping job; with the simulator's ground truth, what an accepted merge
   // changed in the map, split into cells now right and cells now wrong.
@@ -61,6 +67,7 @@ class DeltaMapperBrain final : public RobotBrain {
   BrainContext context_;
   WanderPolicy policy_;
   std::unique_ptr<core::DeltaMapper> mapper_;
+  std::unique_ptr<CoverageLink> coverage_;  // null unless brain_options.coverage is given
   std::unique_ptr<core::LocalDeltaMappingJob> job_;
   bool initialized_ = false;
   core::Odometry last_odometry_;

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <yaml-cpp/yaml.h>
@@ -78,6 +79,9 @@ class RobotBrain {
   // Audit records of the run as CSV (header line first), written by the runner as
   // audit_<robot>.csv; empty when the brain keeps none.
   virtual std::string auditCsv() const { return std::string(); }
+  // Further per-robot outputs as (file name, contents), written by the runner into the run's
+  // folder at the end (e.g. coverage_<robot>.yaml); empty by default.
+  virtual std::vector<std::pair<std::string, std::string>> extraOutputs() const { return {}; }
 };
 
 using BrainCreator =
