@@ -62,6 +62,9 @@ Status AuctionOptions::validate() const {
         "auction: max_rounds * (bid + attempts * ack timeouts) must be "
         "shorter than epoch_interval_s");
   }
+  if (!(std::isfinite(no_taker_cooldown_s) && no_taker_cooldown_s >= 0.0)) {
+    return invalidArgument("auction: no_taker_cooldown_s must be >= 0");
+  }
   if (!(std::isfinite(recently_reached_s) && recently_reached_s >= 0.0)) {
     return invalidArgument("auction: recently_reached_s must be >= 0");
   }
@@ -121,6 +124,7 @@ void AuctionAgent::heardEpoch(std::int32_t epoch, TimestampUs now_us) {
 
 void AuctionAgent::tick(TimestampUs now_us) {
   if (!started_) return;
+  now_us_ = std::max(now_us_, now_us);
   if (!session_.active) {
     const int n = team_size_;
     const int last_rank = ((heard_epoch_ % n) + n) % n;
@@ -198,7 +202,10 @@ void AuctionAgent::announce(TimestampUs now_us) {
     // The auctioneer bids on its own goals directly.
     if (self_can_bid && (g.excluded & bit(self_rank_)) == 0 && !inCooldown(g.x_m, g.y_m, now_us)) {
       const double c = planner_->bidCost(queue_.data(), queue_length_, g.x_m, g.y_m);
-      if (std::isfinite(c) && c >= 0.0) g.bids[static_cast<std::size_t>(self_rank_)] = c;
+      if (std::isfinite(c) && c >= 0.0) {
+        g.bids[static_cast<std::size_t>(self_rank_)] = c;
+        g.any_bid = true;
+      }
     }
   }
   sendCalls();
@@ -353,8 +360,15 @@ void AuctionAgent::finishRoundOrEpoch(TimestampUs now_us) {
 
 void AuctionAgent::endEpoch() {
   for (int i = 0; i < session_.goal_count; ++i) {
-    if (session_.goals[static_cast<std::size_t>(i)].phase != GoalPhase::kAssigned) {
-      ++counters_.goals_unassigned;
+    const EpochGoal& g = session_.goals[static_cast<std::size_t>(i)];
+    if (g.phase == GoalPhase::kAssigned) continue;
+    ++counters_.goals_unassigned;
+    if (!g.any_bid && options_.no_taker_cooldown_s > 0.0) {
+      Cooldown& c = no_taker_[static_cast<std::size_t>(next_no_taker_)];
+      next_no_taker_ = (next_no_taker_ + 1) % static_cast<int>(no_taker_.size());
+      c.x_m = g.x_m;
+      c.y_m = g.y_m;
+      c.until_us = now_us_ + secondsToUs(options_.no_taker_cooldown_s);
     }
   }
   session_.active = false;
@@ -384,6 +398,7 @@ void AuctionAgent::ackedBy(int rank, std::int32_t goal_id, std::int16_t round, b
 }
 
 void AuctionAgent::onCall(const AuctionCall& call, TimestampUs now_us) {
+  now_us_ = std::max(now_us_, now_us);
   if (!started_ || call.auctioneer_id == options_.self_id || rankOf(call.auctioneer_id) < 0) {
     ++counters_.messages_ignored;
     return;
@@ -427,12 +442,14 @@ void AuctionAgent::onBid(const AuctionBid& bid, TimestampUs /*now_us*/) {
     if (g.goal_id != bid.goal_id || g.phase != GoalPhase::kOpen) continue;
     if ((g.excluded | session_.silent) & bit(rank)) return;
     g.bids[static_cast<std::size_t>(rank)] = bid.cost_m;
+    g.any_bid = true;
     return;
   }
   ++counters_.messages_ignored;
 }
 
 void AuctionAgent::onAward(const AuctionAward& award, TimestampUs now_us) {
+  now_us_ = std::max(now_us_, now_us);
   if (!started_ || award.auctioneer_id == options_.self_id || rankOf(award.auctioneer_id) < 0 ||
       rankOf(award.winner_id) < 0) {
     ++counters_.messages_ignored;
@@ -485,6 +502,7 @@ bool AuctionAgent::acceptAward(const AuctionAward& award, TimestampUs now_us) {
 }
 
 void AuctionAgent::onAck(const AuctionAck& ack, TimestampUs now_us) {
+  now_us_ = std::max(now_us_, now_us);
   if (ack.auctioneer_id != options_.self_id || rankOf(ack.sender_id) < 0) {
     ++counters_.messages_ignored;
     return;
@@ -493,6 +511,7 @@ void AuctionAgent::onAck(const AuctionAck& ack, TimestampUs now_us) {
 }
 
 void AuctionAgent::onGoalStatus(const GoalStatus& s, TimestampUs now_us) {
+  now_us_ = std::max(now_us_, now_us);
   if (!started_ || s.robot_id == options_.self_id || rankOf(s.robot_id) < 0) {
     ++counters_.messages_ignored;
     return;
@@ -661,12 +680,14 @@ int AuctionAgent::heldGoals(TimestampUs now_us, double* xy, int max_points) cons
     xy[2 * n + 1] = l.y_m;
     ++n;
   }
-  for (const Cooldown& r : reached_) {
-    if (n >= max_points) break;
-    if (r.until_us <= now_us) continue;
-    xy[2 * n] = r.x_m;
-    xy[2 * n + 1] = r.y_m;
-    ++n;
+  for (const auto* list : {&reached_, &no_taker_}) {
+    for (const Cooldown& r : *list) {
+      if (n >= max_points) break;
+      if (r.until_us <= now_us) continue;
+      xy[2 * n] = r.x_m;
+      xy[2 * n + 1] = r.y_m;
+      ++n;
+    }
   }
   return n;
 }

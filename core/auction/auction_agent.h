@@ -52,7 +52,10 @@ struct AuctionOptions {
   double duplicate_radius_m = 1.0;
   // Goals reached (by anyone, as heard) count as held for this long, so the next auctioneers do
   // not send a robot back where one just looked (their own time-maps may not know it yet).
-  double recently_reached_s = 300.0;
+  double recently_reached_s = 120.0;
+  // A goal that no robot bid for in any round of its epoch (nobody has a path to it) counts as
+  // held for this long, so the next auctioneers do not keep proposing it.
+  double no_taker_cooldown_s = 120.0;
   Status validate() const;
 };
 
@@ -157,8 +160,9 @@ class AuctionAgent {
   void clearOutbox() { outbox_size_ = 0; }
   std::uint64_t outboxOverflows() const { return outbox_overflows_; }
 
-  // Goals held by others as last heard (live leases), by this robot, and reached within
-  // recently_reached_s, x, y pairs into xy (capacity 2 * max_points). Returns the count.
+  // Goals held by others as last heard (live leases), by this robot, reached within
+  // recently_reached_s, and without a taker within no_taker_cooldown_s: x, y pairs into xy
+  // (capacity 2 * max_points). Returns the count.
   int heldGoals(TimestampUs now_us, double* xy, int max_points) const;
   // True while this robot runs an epoch as auctioneer.
   bool auctioneering() const { return session_.active; }
@@ -174,6 +178,7 @@ class AuctionAgent {
     int winner_rank = -1;
     double winning_cost = 0.0;
     int award_attempts = 0;
+    bool any_bid = false;                 // some robot bid for it in some round
     std::uint32_t excluded = 0;           // ranks that declined it or fell silent on it
     std::array<double, kMaxTeam> bids{};  // by rank, this round; +inf: none
   };
@@ -241,11 +246,14 @@ class AuctionAgent {
   std::array<Cooldown, 32> reached_{};  // recently reached goals (until_us: when to forget)
   int next_reached_ = 0;
   void noteReached(double x, double y, TimestampUs now_us);
+  std::array<Cooldown, 32> no_taker_{};  // goals nobody bid for
+  int next_no_taker_ = 0;
+  TimestampUs now_us_ = 0;  // time of the latest call in (for endEpoch)
   std::vector<AuctionMessage> outbox_;
   int outbox_size_ = 0;
   std::uint64_t outbox_overflows_ = 0;
   std::array<double, 2 * kMaxEpochGoals> proposal_xy_{};
-  std::array<double, 2 * (kMaxLeases + kMaxQueue + 32)> held_xy_{};
+  std::array<double, 2 * (kMaxLeases + kMaxQueue + 64)> held_xy_{};
   AuctionCounters counters_;
 };
 

@@ -17,6 +17,17 @@ struct CoverageGoalsOptions {
   // Free cells whose time-map value is below this need a visit (paper §4). With C_t = 600 s a
   // cell falls below 0.3 about 12 minutes after it was last seen.
   double reliability_threshold = 0.3;
+  // Calibrated to the data: when fewer than this share of the free cells lie below
+  // reliability_threshold, the threshold rises to the value below which this share lies (the
+  // least reliable fifth of the free space is always worth a visit), but never above
+  // max_threshold (cells seen within the last minute or so are not goals). 0: the fixed
+  // threshold alone (the paper's rule).
+  double threshold_quantile = 0.2;
+  double max_threshold = 0.9;
+  // A skeleton point where no robot can stand (a vacated slot narrower than the robot, the
+  // far side of an obstacle) is moved to the nearest allowed cell within this distance, from
+  // where the laser sees into the place.
+  double goal_snap_m = 2.0;
   // The low-reliability mask is opened with a (2r + 1)-cell square first, so single stale cells
   // and one-cell seams between fresh areas do not sprout skeleton branches (0: no opening).
   int opening_radius_cells = 1;
@@ -67,6 +78,8 @@ class CoverageGoals {
   const cv::Mat& skeleton() const { return skeleton_; }
   // Skeleton cells that were candidates (traversable) in the last compute().
   std::int64_t candidateCount() const { return static_cast<std::int64_t>(candidates_.size()); }
+  // The threshold the last compute() used (reliability_threshold or the calibrated one).
+  double lastThreshold() const { return last_threshold_; }
 
  private:
   GridGeometry geometry_;
@@ -78,6 +91,12 @@ class CoverageGoals {
   cv::Mat kernel_;
   cv::Mat stale_;     // CV_32F: 1 - T on low-reliability cells
   cv::Mat integral_;  // CV_64F, (rows + 1) x (cols + 1)
+  cv::Mat blocked_;   // CV_8U: 0 where a robot may stand (for the nearest-allowed-cell labels)
+  cv::Mat snap_dist_;
+  cv::Mat snap_labels_;
+  std::vector<std::int32_t> label_cell_;  // allowed cell of each distance-transform label
+  std::vector<float> values_;             // free cells' values, for the quantile
+  double last_threshold_ = 0.0;
   struct Candidate {
     float reliability;
     float stale_mass;

@@ -30,8 +30,11 @@ Status CoverageMotionOptions::validate() const {
       !(std::isfinite(goal_time_slack_s) && goal_time_slack_s >= 0.0)) {
     return invalidArgument("coverage motion: periods, reach and time limits must be positive");
   }
-  if (!(covered_value > 0.0 && covered_value <= 1.0)) {
-    return invalidArgument("coverage motion: covered_value must be in (0, 1]");
+  if (!(covered_value > 0.0 && covered_value <= 1.0) ||
+      !(covered_fraction > 0.0 && covered_fraction <= 1.0) ||
+      !(std::isfinite(covered_radius_m) && covered_radius_m >= 0.0)) {
+    return invalidArgument(
+        "coverage motion: covered_value and covered_fraction in (0, 1], covered_radius_m >= 0");
   }
   if (max_replans < 0 || max_replans > 100) {
     return invalidArgument("coverage motion: max_replans must be in 0..100");
@@ -55,6 +58,7 @@ CoverageMotion::CoverageMotion(const CoverageMotionOptions& options, const GridG
       follower_(options.follower) {
   auction_ = std::make_unique<AuctionAgent>(options.auction, static_cast<AuctionPlanner*>(this));
   free_cells_.resize(static_cast<std::size_t>(geometry.cellCount()));
+  reachable_.resize(static_cast<std::size_t>(geometry.cellCount()));
   blocked_xy_.reserve(2 * blocked_.size() + 2 * (kMaxLeases + kMaxQueue + 32));
   proposal_.reserve(kMaxEpochGoals);
   probe_.reserve(4);
@@ -131,19 +135,61 @@ double CoverageMotion::bidCost(const HeldGoal* queue, int queue_length, double x
   return queue_cost + planner_.costTo(x_m, y_m);
 }
 
+bool CoverageMotion::buildReachable() {
+  if (!pose_trusted_) return false;
+  if (!(field_cached_ && field_version_ == map_version_ && field_x_ == pose_.x_m &&
+        field_y_ == pose_.y_m)) {
+    field_cached_ = planner_.computeField(pose_.x_m, pose_.y_m);
+    field_x_ = pose_.x_m;
+    field_y_ = pose_.y_m;
+    field_version_ = map_version_;
+    if (!field_cached_) return false;
+  }
+  const int w = geometry_.width(), h = geometry_.height();
+  for (int cy = 0; cy < h; ++cy) {
+    for (int cx = 0; cx < w; ++cx) {
+      reachable_[static_cast<std::size_t>(cy) * w + cx] =
+          planner_.fieldAt({cx, cy}) != WavefrontPlanner::kUnreachable;
+    }
+  }
+  return true;
+}
+
 int CoverageMotion::proposeGoals(const double* held_xy, int held_count, int max_goals, double* xy) {
   if (map_ == nullptr || time_map_ == nullptr) return 0;
   refreshMap(last_us_, false);
+  // Only goals the auctioneer itself can reach: a skeleton point in a pocket the robots cannot
+  // enter (a vacated slot narrower than the robot) would be auctioned for nothing.
+  if (!buildReachable()) return 0;
   const int team = static_cast<int>(options_.auction.team_ids.size());
   const int count = std::min(max_goals, team * options_.goals.goals_per_robot);
-  auto n = goals_.compute(*time_map_, free_cells_.data(), planner_.traversableMask(), count,
-                          held_xy, held_count, &proposal_);
+  auto n = goals_.compute(*time_map_, free_cells_.data(), reachable_.data(), count, held_xy,
+                          held_count, &proposal_);
   if (!n) return 0;
   for (int i = 0; i < *n; ++i) {
     xy[2 * i] = proposal_[static_cast<std::size_t>(i)].x_m;
     xy[2 * i + 1] = proposal_[static_cast<std::size_t>(i)].y_m;
   }
   return *n;
+}
+
+double CoverageMotion::freshFraction(double x_m, double y_m) const {
+  const double res = geometry_.resolution();
+  const int rc = static_cast<int>(std::ceil(options_.covered_radius_m / res));
+  const CellIndex c = geometry_.worldToCell(x_m, y_m);
+  const double r2 = options_.covered_radius_m * options_.covered_radius_m;
+  std::int64_t free = 0, fresh = 0;
+  for (int dy = -rc; dy <= rc; ++dy) {
+    for (int dx = -rc; dx <= rc; ++dx) {
+      const CellIndex n{c.cx + dx, c.cy + dy};
+      if (!geometry_.contains(n) || (dx * dx + dy * dy) * res * res > r2) continue;
+      const std::int64_t i = geometry_.linear(n);
+      if (!free_cells_[static_cast<std::size_t>(i)]) continue;
+      ++free;
+      if (time_map_->value(i) >= options_.covered_value) ++fresh;
+    }
+  }
+  return free > 0 ? static_cast<double>(fresh) / static_cast<double>(free) : 1.0;
 }
 
 bool CoverageMotion::planTo(const HeldGoal& goal, TimestampUs now_us) {
@@ -175,12 +221,11 @@ void CoverageMotion::finishActive(bool reached, TimestampUs now_us) {
 }
 
 void CoverageMotion::releaseCoveredQueue(TimestampUs now_us) {
+  if (!map_set_) return;
   for (int i = auction_->queueLength() - 1; i >= 1; --i) {
     const HeldGoal& g = auction_->queued(i);
-    const CellIndex c = geometry_.worldToCell(g.x_m, g.y_m);
-    if (!geometry_.contains(c)) continue;
-    if (time_map_->value(geometry_.linear(c)) >= options_.covered_value) {
-      auction_->completeGoal(i, now_us);  // someone (maybe we, on the way) just saw it
+    if (freshFraction(g.x_m, g.y_m) >= options_.covered_fraction) {
+      auction_->completeGoal(i, now_us);  // someone (maybe we, on the way) just saw the place
       ++stats_.goals_released;
     }
   }
@@ -207,9 +252,13 @@ void CoverageMotion::noteIdle(bool idle, TimestampUs now_us) {
       blocked_xy_.resize(2 * (kMaxLeases + kMaxQueue + 32));
       const int held =
           auction_->heldGoals(now_us, blocked_xy_.data(), static_cast<int>(blocked_xy_.size() / 2));
-      auto n = goals_.compute(*time_map_, free_cells_.data(), planner_.traversableMask(), 1,
-                              blocked_xy_.data(), held, &probe_);
-      const bool waiting = n.isOk() && *n > 0;
+      // Goals this robot could drive to (reachable from where it is) and nobody holds.
+      bool waiting = false;
+      if (buildReachable()) {
+        auto n = goals_.compute(*time_map_, free_cells_.data(), reachable_.data(), 1,
+                                blocked_xy_.data(), held, &probe_);
+        waiting = n.isOk() && *n > 0;
+      }
       if (!waiting) {
         idle_goals_since_us_ = -1;
       } else if (idle_goals_since_us_ < 0) {
@@ -245,7 +294,6 @@ MotionMode CoverageMotion::onScan(const OccupancyGrid& map, const TimeMap& time_
 
 MotionMode CoverageMotion::step(const Scan& scan, const Pose2& T_robot_laser, TimestampUs now_us,
                                 double* v_mps, double* w_radps) {
-  const TimeMap& time_map = *time_map_;
   const bool pose_trusted = pose_trusted_;
   const double dt = last_us_ >= 0 ? std::max(0.0, usToSeconds(now_us - last_us_)) : 0.0;
   last_us_ = now_us;
@@ -289,11 +337,10 @@ MotionMode CoverageMotion::step(const Scan& scan, const Pose2& T_robot_laser, Ti
       return MotionMode::kFallback;
     }
   }
-  // Covered before arriving: the laser has just seen the goal from close enough.
-  const CellIndex gc = geometry_.worldToCell(g->x_m, g->y_m);
+  // Covered before arriving: the laser has just seen the place around the goal from close by.
   const double to_goal = std::hypot(g->x_m - pose_.x_m, g->y_m - pose_.y_m);
-  if (geometry_.contains(gc) && to_goal <= options_.covered_reach_m &&
-      time_map.value(geometry_.linear(gc)) >= options_.covered_value) {
+  if (to_goal <= options_.covered_reach_m &&
+      freshFraction(g->x_m, g->y_m) >= options_.covered_fraction) {
     ++stats_.goals_covered;
     finishActive(true, now_us);
     follower_.update(pose_, scan, T_robot_laser, now_us, v_mps, w_radps);  // brakes

@@ -26,11 +26,14 @@ struct CoverageMotionOptions {
   // The planner's copy of the map is refreshed this often (the map changes as Δ-mapping merges),
   // and before every new path.
   double map_refresh_s = 10.0;
-  // A goal counts as covered once its cell's time-map value is at least covered_value (the laser
-  // just saw it) while the robot is within covered_reach_m of it; queued goals that another
-  // robot covered (covered_value in our time-map) are released the same way.
+  // A goal counts as covered before the robot arrives once, with the robot within
+  // covered_reach_m, at least covered_fraction of the free cells within covered_radius_m of it
+  // have a time-map value of covered_value or more (the laser has just seen the place, not only
+  // the point); queued goals that another robot covered are released the same way.
   double covered_value = 0.95;
   double covered_reach_m = 3.0;
+  double covered_radius_m = 2.5;
+  double covered_fraction = 0.8;
   // When the follower gives up: add what blocked it to the planner and plan again, up to
   // max_replans times per goal; then the goal is abandoned.
   int max_replans = 3;
@@ -124,6 +127,10 @@ class CoverageMotion final : private AuctionPlanner {
   void finishActive(bool reached, TimestampUs now_us);
   void releaseCoveredQueue(TimestampUs now_us);
   void noteIdle(bool idle, TimestampUs now_us);
+  // The share of free cells within covered_radius_m of (x, y) with value >= covered_value.
+  double freshFraction(double x_m, double y_m) const;
+  // Cells traversable and reachable from the robot (field from its pose): into reachable_.
+  bool buildReachable();
   MotionMode step(const Scan& scan, const Pose2& T_robot_laser, TimestampUs now_us, double* v_mps,
                   double* w_radps);
 
@@ -161,6 +168,7 @@ class CoverageMotion final : private AuctionPlanner {
   int blocked_next_ = 0;
   std::vector<double> blocked_xy_;
   std::vector<CoverageGoal> proposal_;
+  std::vector<std::uint8_t> reachable_;
   std::vector<CoverageGoal> probe_;
   // Idle bookkeeping.
   TimestampUs last_us_ = -1;

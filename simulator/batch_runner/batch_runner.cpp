@@ -669,6 +669,11 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   s = writeFile(run_dir + "/coverage_team.yaml",
                 coverage.summaryYaml(scenario.time_map.forgetting_time_s));
   if (!s) return s;
+  if (options.write_maps &&
+      !cv::imwrite(run_dir + "/coverage_age.png",
+                   coverage.ageImage(world.truth(), scenario.time_map.forgetting_time_s))) {
+    return ioError("cannot write " + run_dir + "/coverage_age.png");
+  }
   if (options.write_maps) {
     for (auto& r : robots) {
       s = saveRobotMaps(*r, run_dir, "");

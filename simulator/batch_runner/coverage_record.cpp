@@ -86,6 +86,8 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
     if (label > 0) seen_labels.push_back(label);
   }
   const int* label_of = labels.ptr<int>(0);
+  cell_age_.assign(truth.cells.size(), -1.0f);
+  last_sample_s_ = t_s;
   ages_.clear();
   double value_sum = 0.0, age_sum = 0.0, robot_sum = 0.0;
   std::int64_t never = 0, robot_n = 0;
@@ -100,6 +102,7 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
     const double age = std::min(t_s, std::max(0.0, -log_value * c));
     age_sum += age;
     ages_.push_back(static_cast<float>(age));
+    cell_age_[i] = static_cast<float>(age);
     if (age >= t_s - 1.0) ++never;  // not seen since the start (M0 counts as seen at t = 0)
     for (const core::TimeMap* tm : robot_time_maps) {
       if (tm == nullptr) continue;
@@ -129,6 +132,36 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
   csv_ += line;
   rows_.push_back({t_s, mean_value, max_age, p95, mean_age, never});
   min_distance_window_m_ = 1e9;
+}
+
+cv::Mat TeamCoverageRecorder::ageImage(const core::TriStateGrid& truth, double age_scale_s) const {
+  const core::GridGeometry& g = truth.geometry;
+  cv::Mat img(g.height(), g.width(), CV_8UC3, cv::Scalar(120, 120, 120));
+  if (cell_age_.size() != truth.cells.size()) return img;
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      const std::size_t i = static_cast<std::size_t>(g.linear({cx, cy}));
+      cv::Vec3b& p = img.at<cv::Vec3b>(g.height() - 1 - cy, cx);
+      if (truth.cells[i] == static_cast<std::uint8_t>(core::CellState::kOccupied)) {
+        p = cv::Vec3b(40, 40, 40);
+        continue;
+      }
+      const float age = cell_age_[i];
+      if (age < 0.0f) continue;
+      if (age >= last_sample_s_ - 1.0) {
+        p = cv::Vec3b(200, 60, 0);  // never seen (blue)
+        continue;
+      }
+      // White -> yellow -> red -> black with age.
+      const double k = std::clamp(age / age_scale_s, 0.0, 1.0);
+      const auto ramp = [](double v) { return static_cast<std::uint8_t>(std::lround(255.0 * v)); };
+      const double r = k < 0.66 ? 1.0 : 1.0 - (k - 0.66) / 0.34;
+      const double gch = k < 0.33 ? 1.0 : std::max(0.0, 1.0 - (k - 0.33) / 0.33);
+      const double b = std::max(0.0, 1.0 - k / 0.33);
+      p = cv::Vec3b(ramp(b), ramp(gch), ramp(r));
+    }
+  }
+  return img;
 }
 
 std::string TeamCoverageRecorder::summaryYaml(double warmup_s) const {

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "core/grid/occupancy_grid.h"
 #include "core/grid/scan_insertion.h"
 #include "core/grid/time_map.h"
@@ -39,6 +41,10 @@ class TeamCoverageRecorder {
               const std::vector<const core::TimeMap*>& robot_time_maps);
 
   std::string csv() const { return csv_; }
+  // A picture of the ages now (as of the last sample): observable free cells from white (just
+  // seen) through yellow and red to black (not seen for age_scale_s or more), never-seen cells
+  // blue, the rest grey; row 0 = the top of the map.
+  cv::Mat ageImage(const core::TriStateGrid& truth, double age_scale_s) const;
   // Means over the samples at or after warmup_s (and over all), worst values, contacts.
   std::string summaryYaml(double warmup_s) const;
 
@@ -65,6 +71,8 @@ class TeamCoverageRecorder {
   double min_distance_window_m_ = 1e9;  // since the last sample
   std::vector<float> ages_;
   std::vector<core::Pose2> poses_;  // latest true poses (onStep)
+  std::vector<float> cell_age_;     // per cell at the last sample, -1: not observable free
+  double last_sample_s_ = 0.0;
   std::vector<Row> rows_;
   std::string csv_;
 };

@@ -40,6 +40,7 @@ core::Result<Figure3> renderFigure3(const Figure3Inputs& in) {
   if (!n) return n.status();
   out.low_cells = cv::countNonZero(goals.lowReliabilityMask());
   out.skeleton_cells = cv::countNonZero(goals.skeleton());
+  out.threshold = goals.lastThreshold();
 
   // Background, one pixel per cell, image row 0 = the grid's top row.
   const int w = g.width(), h = g.height();
@@ -109,7 +110,7 @@ core::Result<Figure3> renderFigure3(const Figure3Inputs& in) {
   pb.copyTo(out.image(cv::Rect(pw + gap, caption, pw, ph)));
   char text[160];
   std::snprintf(text, sizeof(text), "(a) time-map, skeleton of T < %.2f (%lld cells)",
-                in.goals.reliability_threshold, static_cast<long long>(out.low_cells));
+                out.threshold, static_cast<long long>(out.low_cells));
   cv::putText(out.image, text, cv::Point(5, 26), cv::FONT_HERSHEY_SIMPLEX, 0.55,
               cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
   std::snprintf(text, sizeof(text), "(b) %zu goal points for %d robots, d_min %.1f m",

@@ -28,6 +28,7 @@ struct Figure3 {
   std::vector<core::CoverageGoal> goals;
   std::int64_t low_cells = 0;       // free cells below the threshold
   std::int64_t skeleton_cells = 0;  // skeleton cells (after the opening)
+  double threshold = 0.0;           // the threshold used (fixed, or raised to the quantile)
 };
 
 // Builds Fig. 3: the time-map in grey (black = reliability 1, white = 0, as in the paper),

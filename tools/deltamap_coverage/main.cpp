@@ -49,7 +49,7 @@ class Progress {
 struct Figure3Args {
   std::string map, time_map, out;
   int robots = 3;
-  double threshold = 0.3, d_min = 5.0, scale = 1.0;
+  double threshold = 0.3, quantile = 0.2, d_min = 5.0, scale = 1.0;
 };
 
 int runFigure3(const Figure3Args& a) {
@@ -62,13 +62,14 @@ int runFigure3(const Figure3Args& a) {
   in.time_map = *tm;
   in.robots = a.robots;
   in.goals.reliability_threshold = a.threshold;
+  in.goals.threshold_quantile = a.quantile;
   in.goals.min_goal_separation_m = a.d_min;
   in.scale = a.scale;
   auto fig = deltamap::tools::renderFigure3(in);
   if (!fig) return fail(fig.status().message());
   if (!cv::imwrite(a.out, fig->image)) return fail("cannot write " + a.out);
   std::printf("%s: %lld free cells below %.2f, skeleton %lld cells, %zu goals:\n", a.out.c_str(),
-              static_cast<long long>(fig->low_cells), a.threshold,
+              static_cast<long long>(fig->low_cells), fig->threshold,
               static_cast<long long>(fig->skeleton_cells), fig->goals.size());
   for (std::size_t k = 0; k < fig->goals.size(); ++k) {
     const auto& g = fig->goals[k];
@@ -193,6 +194,10 @@ int main(int argc, char** argv) {
   fig->add_option("--out", f.out, "PNG to write")->required();
   fig->add_option("--robots", f.robots, "goal points (one per robot)")->capture_default_str();
   fig->add_option("--threshold", f.threshold, "time-map value below which a cell needs a visit")
+      ->capture_default_str();
+  fig->add_option("--quantile", f.quantile,
+                  "raise the threshold to this quantile of the free cells' values when fewer lie "
+                  "below it (0: the fixed threshold, the paper's rule)")
       ->capture_default_str();
   fig->add_option("--d-min", f.d_min, "minimum distance between goals [m]")->capture_default_str();
   fig->add_option("--scale", f.scale, "pixels per cell")->capture_default_str();

@@ -502,6 +502,59 @@ TEST(CoverageGoalsTest, ExclusionsAndSeparationAreRespected) {
           .isOk());
 }
 
+TEST(CoverageGoalsTest, ThresholdRisesToTheQuantileWhenLittleIsStale) {
+  GoalsWorld w;
+  // Nothing below 0.3: the left corridor at 0.5 (18 % of the free space), the top at 0.7.
+  w.setValue(0.0, 0.0, 5.0, 30.0, 0.5);
+  w.setValue(0.0, 30.0, 35.0, 35.0, 0.7);
+  std::vector<CoverageGoal> out;
+  CoverageGoalsOptions fixed;
+  fixed.threshold_quantile = 0.0;  // the paper's rule alone
+  CoverageGoals paper(w.map.geometry, fixed);
+  ASSERT_TRUE(paper
+                  .compute(w.time_map, w.free_cells.data(), w.planner.traversableMask(), 3, nullptr,
+                           0, &out)
+                  .isOk());
+  EXPECT_TRUE(out.empty());
+  CoverageGoals calibrated(w.map.geometry, CoverageGoalsOptions{});
+  auto n = calibrated.compute(w.time_map, w.free_cells.data(), w.planner.traversableMask(), 3,
+                              nullptr, 0, &out);
+  ASSERT_TRUE(n.isOk());
+  EXPECT_NEAR(calibrated.lastThreshold(), 0.7, 1e-6);  // the value at the 20 % quantile
+  ASSERT_GE(*n, 2);
+  for (const CoverageGoal& g : out) {
+    EXPECT_LT(g.x_m, 5.0);  // only the stalest region (below 0.7) has goals
+    EXPECT_NEAR(g.reliability, 0.5, 1e-3);
+  }
+}
+
+TEST(CoverageGoalsTest, AGoalInAPocketNoRobotFitsIsMovedToItsMouth) {
+  GoalsWorld w;
+  // A vacated slot 0.6 m wide and deep in the face of the lower-left block (x = 5 m): too
+  // narrow for the robot (0.7 m); only it is stale.
+  fillRect(&w.map, 5.0, 9.2, 5.6, 9.8, kFree);
+  ASSERT_TRUE(w.planner.setMap(w.map).isOk());
+  for (std::size_t i = 0; i < w.map.cells.size(); ++i) w.free_cells[i] = w.map.cells[i] == kFree;
+  w.setValue(5.0, 9.2, 5.6, 9.8, 0.0);
+  CoverageGoals goals(w.map.geometry, CoverageGoalsOptions{});
+  std::vector<CoverageGoal> out;
+  auto n = goals.compute(w.time_map, w.free_cells.data(), w.planner.traversableMask(), 3, nullptr,
+                         0, &out);
+  ASSERT_TRUE(n.isOk());
+  ASSERT_EQ(*n, 1);
+  EXPECT_TRUE(w.planner.traversable(out[0].cell));
+  EXPECT_LT(std::hypot(out[0].x_m - 5.3, out[0].y_m - 9.5), 2.0);
+  EXPECT_LT(out[0].x_m, 5.0);  // in the corridor, at the slot's mouth
+  // Without snapping there is no goal at all.
+  CoverageGoalsOptions strict;
+  strict.goal_snap_m = 0.0;
+  CoverageGoals none(w.map.geometry, strict);
+  ASSERT_TRUE(none.compute(w.time_map, w.free_cells.data(), w.planner.traversableMask(), 3, nullptr,
+                           0, &out)
+                  .isOk());
+  EXPECT_TRUE(out.empty());
+}
+
 // ---------------------------------------------------------------------------------------------
 // Path follower
 
