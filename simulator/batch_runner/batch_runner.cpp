@@ -530,6 +530,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     if (changed) {
       const int idx = static_cast<int>(forklift.log().size()) - 1;
       for (auto& r : robots) r->observer.addChange(idx, change);
+      coverage.onWorldChange(world.slotWindow(change.slot), now_us);
       formatChangeRow(idx, change, line, sizeof(line));
       changes_csv += line;
     }

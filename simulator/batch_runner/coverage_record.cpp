@@ -9,6 +9,13 @@
 namespace deltamap::sim {
 namespace {
 
+// The scenario's time-map, never renormalised (the ages and the since-freed test read the raw
+// stamps; at C_t = 600 s that would take 6e8 s).
+core::TimeMapOptions neverRenormalised(core::TimeMapOptions o) {
+  o.renormalize_below = 1.0e6;
+  return o;
+}
+
 core::ScanInsertionOptions raysOnly() {
   core::ScanInsertionOptions o;
   o.update_occupancy = false;
@@ -20,7 +27,7 @@ core::ScanInsertionOptions raysOnly() {
 TeamCoverageRecorder::TeamCoverageRecorder(const core::GridGeometry& geometry,
                                            const core::TimeMapOptions& time_map, int robot_count,
                                            double robot_radius_m)
-    : time_map_(geometry, time_map),
+    : time_map_(geometry, neverRenormalised(time_map)),
       inserter_(geometry, raysOnly()),
       robots_(robot_count),
       contact_m_(2.0 * robot_radius_m + 0.005),
@@ -28,6 +35,8 @@ TeamCoverageRecorder::TeamCoverageRecorder(const core::GridGeometry& geometry,
   touching_.assign(static_cast<std::size_t>(robot_count * robot_count), 0);
   close_.assign(static_cast<std::size_t>(robot_count * robot_count), 0);
   ages_.reserve(static_cast<std::size_t>(geometry.cellCount()));
+  free_since_s_.assign(static_cast<std::size_t>(geometry.cellCount()), 0.0f);
+  g_since_.assign(static_cast<std::size_t>(geometry.cellCount()), 0.0);
   csv_ =
       "t_s,observable_free_cells,mean_team_timemap,mean_age_s,p50_age_s,p95_age_s,p99_age_s,max_"
       "age_s,"
@@ -36,9 +45,28 @@ TeamCoverageRecorder::TeamCoverageRecorder(const core::GridGeometry& geometry,
 
 void TeamCoverageRecorder::onScan(const core::Pose2& T_world_laser, const core::Scan& scan,
                                   core::TimestampUs now_us) {
-  if (last_us_ >= 0 && now_us > last_us_) time_map_.step(core::usToSeconds(now_us - last_us_));
-  if (last_us_ < 0 || now_us > last_us_) last_us_ = now_us;
+  if (now_us > last_us_) {
+    time_map_.step(core::usToSeconds(now_us - last_us_));
+    last_us_ = now_us;
+  }
   inserter_.insert(T_world_laser, scan, nullptr, &time_map_);
+}
+
+void TeamCoverageRecorder::onWorldChange(const core::CellWindow& window, core::TimestampUs now_us) {
+  const core::GridGeometry& g = time_map_.geometry();
+  if (now_us > last_us_) {
+    time_map_.step(core::usToSeconds(now_us - last_us_));
+    last_us_ = now_us;
+  }
+  const auto t = static_cast<float>(core::usToSeconds(now_us));
+  const double accumulator = time_map_.accumulator();
+  for (int cy = std::max(0, window.y0); cy < std::min(g.height(), window.y1); ++cy) {
+    for (int cx = std::max(0, window.x0); cx < std::min(g.width(), window.x1); ++cx) {
+      const auto i = static_cast<std::size_t>(g.linear({cx, cy}));
+      free_since_s_[i] = t;
+      g_since_[i] = accumulator;
+    }
+  }
 }
 
 void TeamCoverageRecorder::onStep(const core::Pose2* poses, int count) {
@@ -64,7 +92,7 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
                                   const std::vector<const core::TimeMap*>& robot_time_maps) {
   const double t_s = core::usToSeconds(now_us);
   // Bring the team time-map to now (no scan may have come this very step).
-  if (last_us_ >= 0 && now_us > last_us_) {
+  if (now_us > last_us_) {
     time_map_.step(core::usToSeconds(now_us - last_us_));
     last_us_ = now_us;
   }
@@ -87,6 +115,7 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
   }
   const int* label_of = labels.ptr<int>(0);
   cell_age_.assign(truth.cells.size(), -1.0f);
+  never_.assign(truth.cells.size(), 0);
   last_sample_s_ = t_s;
   ages_.clear();
   double value_sum = 0.0, age_sum = 0.0, robot_sum = 0.0;
@@ -99,11 +128,18 @@ void TeamCoverageRecorder::sample(core::TimestampUs now_us, const core::TriState
     }
     const double log_value = g - stamps[i];  // log of the cell's time-map value, <= 0
     value_sum += std::exp(log_value);
-    const double age = std::min(t_s, std::max(0.0, -log_value * c));
+    // Time since last seen, or since the cell became free if no ray has seen it free yet.
+    const double free_for = t_s - static_cast<double>(free_since_s_[i]);
+    const double age = std::min(free_for, std::max(0.0, -log_value * c));
     age_sum += age;
     ages_.push_back(static_cast<float>(age));
     cell_age_[i] = static_cast<float>(age);
-    if (age >= t_s - 1.0) ++never;  // not seen since the start (M0 counts as seen at t = 0)
+    // Not seen since it became free (or since the start: M0 counts as seen at t = 0): no ray
+    // has set its stamp below the accumulator of that moment.
+    if (stamps[i] > g_since_[i]) {
+      ++never;
+      never_[i] = 1;
+    }
     for (const core::TimeMap* tm : robot_time_maps) {
       if (tm == nullptr) continue;
       robot_sum += tm->value(static_cast<std::int64_t>(i));
@@ -148,8 +184,8 @@ cv::Mat TeamCoverageRecorder::ageImage(const core::TriStateGrid& truth, double a
       }
       const float age = cell_age_[i];
       if (age < 0.0f) continue;
-      if (age >= last_sample_s_ - 1.0) {
-        p = cv::Vec3b(200, 60, 0);  // never seen (blue)
+      if (never_[i]) {
+        p = cv::Vec3b(200, 60, 0);  // not seen since it became free (blue)
         continue;
       }
       // White -> yellow -> red -> black with age.
