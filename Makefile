@@ -46,7 +46,7 @@ test-release: build
 ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_test \
   delta_merge_test team_merge_test lms200_test hal_p2os_test serial_test hal_files_test \
   hal_carmen_test checked_decode_test tile_batch_test lcmtypes_test daemon_config_test \
-  fuzz_replay_test core_coverage_test core_auction_test coverage_tool_test
+  fuzz_replay_test core_coverage_test core_auction_test coverage_tool_test coverage_link_test
 test-asan: deps
 	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
