@@ -17,6 +17,8 @@
 #include "hal/files/map_png.h"
 #include "hal/files/ros_map.h"
 #include "hal/interfaces/clock.h"
+#include "hal/lcm/tile_batch.h"
+#include "hal/lcm/tile_codec.h"
 #include "simulator/batch_runner/coverage_record.h"
 #include "simulator/batch_runner/robot_brain.h"
 #include "simulator/dynamics/diff_drive.h"
@@ -51,6 +53,9 @@ class RobotPeerLink final : public PeerLink {
   }
   int broadcast(const std::uint8_t* data, std::size_t size) override {
     return network_->broadcast(self_, data, size, *now_us_);
+  }
+  int publish(const char* channel, const std::uint8_t* data, std::size_t size) override {
+    return network_->broadcast(self_, channel, data, size, *now_us_);
   }
 
  private:
@@ -94,6 +99,9 @@ struct SimRobot {
   // (t_s, value) every acceptance period, for plots.png (bounded by duration / period).
   std::vector<cv::Point2d> error_series;
   std::vector<cv::Point2d> acceptance_series;
+  // Slips that last (encoders.slip_model traction): one row per event, for slips_<robot>.csv.
+  std::string slips_csv;
+  std::uint64_t slip_events = 0;
 };
 
 // Progress bar with speed-up and ETA on stderr, redrawn at most 4 times per wall second.
@@ -246,8 +254,25 @@ Status savePlotsPng(const std::vector<std::unique_ptr<SimRobot>>& robots, double
   return Status::ok();
 }
 
+// The fork-lift body's footprint centre over the run (bounded like the robots' traces).
+struct ForkliftTrace {
+  std::vector<cv::Point2d> points;
+  long stride = 1;
+  long counter = 0;
+  void add(double x, double y) {
+    if (counter++ % stride != 0) return;
+    if (points.size() >= kMaxTracePoints) {
+      for (std::size_t j = 0; 2 * j < points.size(); ++j) points[j] = points[2 * j];
+      points.resize((points.size() + 1) / 2);
+      stride *= 2;
+    }
+    points.emplace_back(x, y);
+  }
+};
+
 Status saveTracesPng(const World& world, const std::vector<std::unique_ptr<SimRobot>>& robots,
-                     double scale, const std::string& path) {
+                     const Forklift& forklift, const ForkliftTrace& forklift_trace, double scale,
+                     const std::string& path) {
   const core::GridGeometry& g = world.geometry();
   const int w = std::max(1, static_cast<int>(std::lround(g.width() * scale)));
   const int h = std::max(1, static_cast<int>(std::lround(g.height() * scale)));
@@ -274,6 +299,28 @@ Status saveTracesPng(const World& world, const std::vector<std::unique_ptr<SimRo
     return cv::Point(static_cast<int>(std::lround(gx * scale)),
                      static_cast<int>(std::lround(h - gy * scale)));
   };
+  if (forklift.isBody()) {
+    // The fork-lift's way (grey), its footprint at the end (orange) and its dock (square).
+    const cv::Scalar grey(150, 150, 150), orange(0, 140, 255);
+    std::vector<cv::Point> pts;
+    for (const auto& p : forklift_trace.points) pts.push_back(toPixel(p));
+    if (pts.size() > 1) cv::polylines(img, pts, false, grey, 1, cv::LINE_AA);
+    OrientedBox boxes[2];
+    const int n = forklift.boxes(boxes);
+    for (int b = 0; b < n; ++b) {
+      const OrientedBox& o = boxes[b];
+      const double c = std::cos(o.theta_rad), s = std::sin(o.theta_rad);
+      std::vector<cv::Point> corners;
+      for (const auto& [u, v] : {std::pair{1.0, 1.0}, {1.0, -1.0}, {-1.0, -1.0}, {-1.0, 1.0}}) {
+        const double px = o.x_m + u * o.half_length_m * c - v * o.half_width_m * s;
+        const double py = o.y_m + u * o.half_length_m * s + v * o.half_width_m * c;
+        corners.push_back(toPixel({px, py}));
+      }
+      cv::fillConvexPoly(img, corners, orange, cv::LINE_AA);
+    }
+    const cv::Point d = toPixel({forklift.dock().x_m, forklift.dock().y_m});
+    cv::rectangle(img, d - cv::Point(6, 6), d + cv::Point(6, 6), orange, 2, cv::LINE_AA);
+  }
   for (std::size_t k = 0; k < robots.size(); ++k) {
     const SimRobot& r = *robots[k];
     const cv::Scalar c = colours[k % 6];
@@ -307,6 +354,79 @@ Status writeFile(const std::string& path, const std::string& text) {
   return Status::ok();
 }
 
+// Every tile of a map and time-map as the exchange would send them, packed into map_tiles_t
+// batches: the encoded bytes of sending the whole map once (the paper's dispatch).
+std::int64_t wholeMapWireBytes(const core::OccupancyGrid& map, const core::TimeMap& time_map) {
+  hal::TileCodec codec;
+  hal::TileBatchBuilder builder;
+  const deltamap::header_t header{};
+  const deltamap::map_geometry_t geometry = hal::toWireGeometry(map.geometry());
+  const int tiles_x = hal::tilesAlong(map.geometry().width());
+  const int tiles_y = hal::tilesAlong(map.geometry().height());
+  std::int64_t bytes = 0;
+  builder.reset(header, geometry);
+  for (int t = 0; t < tiles_x * tiles_y; ++t) {
+    hal::TileEntry entry;
+    codec.encodeTile(map, time_map, t % tiles_x, t / tiles_x, 1, &entry);
+    if (!builder.add(entry)) {
+      bytes += builder.encodedSize();
+      builder.reset(header, geometry);
+      builder.add(entry);
+    }
+  }
+  if (!builder.empty()) bytes += builder.encodedSize();
+  return bytes;
+}
+
+// The exchange's traffic of one robot: bytes and messages by channel, dispatches and their
+// size against sending the whole map + time-map, refusals by reason.
+void emitExchange(YAML::Emitter& y, const RobotRunResult& rr) {
+  const daemon::ExchangeCounters& c = rr.exchange;
+  y << YAML::Key << "exchange" << YAML::Value << YAML::BeginMap;
+  std::uint64_t tx_bytes = 0, tx_messages = 0, rx_bytes = 0;
+  for (int i = 0; i < daemon::kExchangeChannelCount; ++i) {
+    const auto ch = static_cast<daemon::ExchangeChannel>(i);
+    const daemon::ChannelCounters& cc = c.channel[static_cast<std::size_t>(i)];
+    y << YAML::Key << (std::string("tx_") + daemon::exchangeChannelShortName(ch)) << YAML::Value
+      << YAML::Flow << YAML::BeginMap << YAML::Key << "messages" << YAML::Value << cc.messages_sent
+      << YAML::Key << "bytes" << YAML::Value << cc.bytes_sent << YAML::EndMap;
+    tx_bytes += cc.bytes_sent;
+    tx_messages += cc.messages_sent;
+    rx_bytes += cc.bytes_received;
+  }
+  y << YAML::Key << "tx_messages" << YAML::Value << tx_messages;
+  y << YAML::Key << "tx_bytes" << YAML::Value << tx_bytes;
+  y << YAML::Key << "rx_bytes" << YAML::Value << rx_bytes;
+  y << YAML::Key << "dispatches" << YAML::Value << c.dispatches;
+  y << YAML::Key << "dispatch_bytes" << YAML::Value << c.dispatch_bytes;
+  y << YAML::Key << "tiles_dispatched" << YAML::Value << c.tiles_dispatched;
+  const double mean = c.dispatches > 0 ? double(c.dispatch_bytes) / double(c.dispatches) : 0.0;
+  y << YAML::Key << "mean_dispatch_bytes" << YAML::Value << mean;
+  y << YAML::Key << "whole_map_wire_bytes" << YAML::Value << rr.whole_map_wire_bytes;
+  y << YAML::Key << "whole_map_raw_bytes" << YAML::Value << rr.whole_map_raw_bytes;
+  y << YAML::Key << "mean_dispatch_vs_whole_map_wire" << YAML::Value
+    << (rr.whole_map_wire_bytes > 0 ? mean / double(rr.whole_map_wire_bytes) : 0.0);
+  y << YAML::Key << "mean_dispatch_vs_whole_map_raw" << YAML::Value
+    << (rr.whole_map_raw_bytes > 0 ? mean / double(rr.whole_map_raw_bytes) : 0.0);
+  y << YAML::Key << "dispatches_held" << YAML::Value << c.dispatches_held;
+  y << YAML::Key << "tiles_resent" << YAML::Value << c.tiles_resent;
+  y << YAML::Key << "digests_sent" << YAML::Value << c.digests_sent;
+  y << YAML::Key << "requests_sent" << YAML::Value << c.requests_sent;
+  y << YAML::Key << "requests_answered" << YAML::Value << c.requests_answered;
+  y << YAML::Key << "disagreement_replies" << YAML::Value << c.disagreement_replies;
+  y << YAML::Key << "tiles_received" << YAML::Value << c.tiles_received;
+  y << YAML::Key << "tiles_changed_map" << YAML::Value << c.tiles_changed_map;
+  y << YAML::Key << "cells_changed" << YAML::Value << c.cells_changed;
+  y << YAML::Key << "peer_restarts" << YAML::Value << c.peer_restarts;
+  y << YAML::Key << "outbox_full" << YAML::Value << c.outbox_full;
+  y << YAML::Key << "refused" << YAML::Value << YAML::BeginMap;
+  for (int i = 0; i < daemon::kRefuseReasonCount; ++i) {
+    y << YAML::Key << daemon::refuseReasonName(static_cast<daemon::RefuseReason>(i)) << YAML::Value
+      << c.refused[static_cast<std::size_t>(i)];
+  }
+  y << YAML::EndMap << YAML::EndMap;
+}
+
 void emitRunResult(YAML::Emitter& y, const RunResult& r) {
   y << YAML::BeginMap;
   y << YAML::Key << "seed" << YAML::Value << r.seed;
@@ -317,6 +437,16 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
   y << YAML::Key << "containers_added" << YAML::Value << r.containers_added;
   y << YAML::Key << "containers_removed" << YAML::Value << r.containers_removed;
   y << YAML::Key << "forklift_skipped" << YAML::Value << r.forklift_skipped;
+  if (r.forklift_body) {
+    y << YAML::Key << "forklift" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "jobs" << YAML::Value << r.forklift.jobs;
+    y << YAML::Key << "aborted" << YAML::Value << r.forklift.aborted;
+    y << YAML::Key << "dock_visits" << YAML::Value << r.forklift.dock_visits;
+    y << YAML::Key << "distance_m" << YAML::Value << r.forklift.distance_m;
+    y << YAML::Key << "stops_for_robots" << YAML::Value << r.forklift.stops;
+    y << YAML::Key << "waiting_s" << YAML::Value << r.forklift.waiting_s;
+    y << YAML::EndMap;
+  }
   y << YAML::Key << "robots" << YAML::Value << YAML::BeginSeq;
   for (const RobotRunResult& rr : r.robots) {
     y << YAML::BeginMap;
@@ -344,12 +474,94 @@ void emitRunResult(YAML::Emitter& y, const RunResult& r) {
                                : 0.0);
     y << YAML::Key << "stale_cells" << YAML::Value << rr.stale_cells;
     y << YAML::Key << "final_acceptance" << YAML::Value << rr.final_acceptance;
+    if (rr.has_exchange) emitExchange(y, rr);
     y << YAML::EndMap;
   }
   y << YAML::EndSeq << YAML::EndMap;
 }
 
 }  // namespace
+
+Status saveLayoutPng(const Scenario& scenario, std::uint64_t seed, const std::string& path,
+                     double scale) {
+  auto team_or = TeamWorld::create(scenario, seed);
+  if (!team_or) return team_or.status();
+  const TeamWorld& team = **team_or;
+  const World& world = team.world();
+  const core::GridGeometry& g = world.geometry();
+  cv::Mat cells(g.height(), g.width(), CV_8UC3, cv::Scalar(255, 255, 255));
+  for (int cy = 0; cy < g.height(); ++cy) {
+    for (int cx = 0; cx < g.width(); ++cx) {
+      if (world.staticPart().cells[g.linear({cx, cy})] !=
+          static_cast<std::uint8_t>(core::CellState::kFree)) {
+        cells.at<cv::Vec3b>(g.height() - 1 - cy, cx) = cv::Vec3b(40, 40, 40);
+      }
+    }
+  }
+  const Forklift& forklift = team.forklift();
+  for (int s = 0; s < world.slotCount(); ++s) {
+    const core::CellWindow& w = world.slotWindow(s);
+    const bool changeable = world.slot(s).forklift_access &&
+                            (!forklift.isBody() || forklift.planner()->lane(s).reachable);
+    const cv::Vec3b colour = !changeable           ? cv::Vec3b(150, 150, 150)
+                             : world.slotFilled(s) ? cv::Vec3b(60, 170, 60)
+                                                   : cv::Vec3b(190, 235, 190);
+    for (int cy = w.y0; cy < w.y1; ++cy) {
+      for (int cx = w.x0; cx < w.x1; ++cx) cells.at<cv::Vec3b>(g.height() - 1 - cy, cx) = colour;
+    }
+  }
+  cv::Mat img;
+  const int width = std::max(1, static_cast<int>(std::lround(g.width() * scale)));
+  const int height = std::max(1, static_cast<int>(std::lround(g.height() * scale)));
+  cv::resize(cells, img, cv::Size(width, height), 0, 0, cv::INTER_NEAREST);
+  auto toPixel = [&](double x, double y) {
+    double gx, gy;
+    g.worldToGrid(x, y, &gx, &gy);
+    return cv::Point(static_cast<int>(std::lround(gx * scale)),
+                     static_cast<int>(std::lround(height - gy * scale)));
+  };
+  const double px_per_m = scale / g.resolution();
+  if (forklift.isBody()) {
+    for (int s = 0; s < world.slotCount(); ++s) {
+      const SlotLane& lane = forklift.planner()->lane(s);
+      if (!lane.reachable || !world.slot(s).forklift_access) continue;
+      const cv::Scalar colour =
+          lane.front.empty() ? cv::Scalar(120, 120, 120) : cv::Scalar(220, 120, 30);
+      const double tick = 0.4;
+      const cv::Point a = toPixel(lane.approach.x_m, lane.approach.y_m);
+      const cv::Point b = toPixel(lane.approach.x_m + tick * std::cos(lane.approach.theta_rad),
+                                  lane.approach.y_m + tick * std::sin(lane.approach.theta_rad));
+      cv::line(img, a, b, colour, 1, cv::LINE_AA);
+    }
+    const cv::Point d = toPixel(forklift.dock().x_m, forklift.dock().y_m);
+    const int half = std::max(3, static_cast<int>(0.6 * px_per_m));
+    cv::rectangle(img, d - cv::Point(half, half), d + cv::Point(half, half),
+                  cv::Scalar(0, 140, 255), 2, cv::LINE_AA);
+  }
+  for (const RobotSpec& r : scenario.robots) {
+    const cv::Point c = toPixel(r.start.x_m, r.start.y_m);
+    const int radius = std::max(3, static_cast<int>(0.25 * px_per_m));
+    cv::circle(img, c, radius, cv::Scalar(30, 30, 220), 2, cv::LINE_AA);
+    cv::line(img, c,
+             toPixel(r.start.x_m + 0.6 * std::cos(r.start.theta_rad),
+                     r.start.y_m + 0.6 * std::sin(r.start.theta_rad)),
+             cv::Scalar(30, 30, 220), 2, cv::LINE_AA);
+    cv::putText(img, r.name, c + cv::Point(radius + 2, -radius - 2), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                cv::Scalar(30, 30, 220), 1, cv::LINE_AA);
+  }
+  char caption[160];
+  std::snprintf(caption, sizeof(caption), "%s: %.1f x %.1f m, %d slots (%d filled)",
+                world.layout().name.c_str(), g.widthMeters(), g.heightMeters(), world.slotCount(),
+                world.filledCount());
+  cv::putText(img, caption, cv::Point(8, 18), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
+              cv::LINE_AA);
+  try {
+    if (!cv::imwrite(path, img)) return ioError("cannot write " + path);
+  } catch (const cv::Exception& e) {
+    return ioError("cannot write " + path + ": " + e.what());
+  }
+  return Status::ok();
+}
 
 Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& run_dir,
                const RunnerOptions& options, RunResult* result, TeamSeries* series) {
@@ -451,6 +663,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   core::TriStateGrid scratch;
 
   std::string changes_csv = kChangesCsvHeader;
+  std::string forklift_csv = "t_s,x_m,y_m,theta_rad,phase,loaded\n";
+  ForkliftTrace forklift_trace;
   std::string acceptance_csv = "t_s,robot,agree,disagree,acceptance_index\n";
   char line[512];
   ProgressBar progress(options.progress, options.run_index, options.run_count, scenario.duration_s);
@@ -458,6 +672,13 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   auto record = [&](std::int64_t step) {
     const double t_s = core::usToSeconds(now_us);
     const int k = static_cast<int>(step / record_every);
+    if (forklift.isBody()) {
+      const core::Pose2& f = forklift.pose();
+      std::snprintf(line, sizeof(line), "%.2f,%.3f,%.3f,%.4f,%s,%d\n", t_s, f.x_m, f.y_m,
+                    f.theta_rad, forklift.phaseName(), forklift.loaded() ? 1 : 0);
+      forklift_csv += line;
+      forklift_trace.add(f.x_m, f.y_m);
+    }
     for (auto& rp : robots) {
       SimRobot& r = *rp;
       const core::Pose2 gt = r.hw->drive->state().pose;
@@ -523,6 +744,14 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       r.last_pose = st.pose;
       true_poses[i] = st.pose;
       if (r.hw->drive->stalled() && !r.was_stalled) ++r.stall_events;
+      if (r.hw->slip && r.hw->slip->events() != r.slip_events) {
+        r.slip_events = r.hw->slip->events();
+        std::snprintf(line, sizeof(line), "%.2f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+                      core::usToSeconds(now_us), r.hw->slip->lastDurationS(),
+                      1.0 - r.hw->slip->tractionLeft(), 1.0 - r.hw->slip->tractionRight(),
+                      st.v_left_mps, st.v_right_mps);
+        r.slips_csv += line;
+      }
       r.was_stalled = r.hw->drive->stalled();
     }
     coverage.onStep(true_poses.data(), n);
@@ -568,7 +797,7 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       while (r.laser_device.next(&scan, 0).isOk()) r.brain->onScan(scan, r.last_odometry);
       network.receive(i, now_us, &inbox);
       for (const NetworkMessage& m : inbox) {
-        r.brain->onPeerMessage(m.from, m.bytes.data(), m.bytes.size());
+        r.brain->onTeamMessage(m.from, m.channel.c_str(), m.bytes.data(), m.bytes.size());
       }
       double v = 0.0, w = 0.0;
       r.brain->velocityCommand(&v, &w);
@@ -619,6 +848,10 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   if (!s) return s;
   s = writeFile(run_dir + "/acceptance.csv", acceptance_csv);
   if (!s) return s;
+  if (forklift.isBody()) {
+    s = writeFile(run_dir + "/forklift.csv", forklift_csv);
+    if (!s) return s;
+  }
   std::string seen_csv =
       "index,t_s,robot,seen_t_s,delay_s,touched_t_s,peak_altered_beams,total_altered_beams\n";
   for (std::size_t c = 0; c < forklift.log().size(); ++c) {
@@ -655,6 +888,11 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   s = writeFile(run_dir + "/changes_mapped.csv", mapped_csv);
   if (!s) return s;
   for (auto& r : robots) {
+    if (r->hw->slip) {
+      s = writeFile(run_dir + "/slips_" + r->spec.name + ".csv",
+                    "t_s,duration_s,loss_left,loss_right,v_left_mps,v_right_mps\n" + r->slips_csv);
+      if (!s) return s;
+    }
     const std::string audit = r->brain->auditCsv();
     if (!audit.empty()) {
       s = writeFile(run_dir + "/audit_" + r->spec.name + ".csv", audit);
@@ -687,7 +925,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
     if (!s) return s;
     s = hal::saveRosMap(run_dir + "/world_initial.yaml", core::toProbabilityGrid(initial_truth));
     if (!s) return s;
-    s = saveTracesPng(world, robots, scenario.trace_png_scale, run_dir + "/traces.png");
+    s = saveTracesPng(world, robots, forklift, forklift_trace, scenario.trace_png_scale,
+                      run_dir + "/traces.png");
     if (!s) return s;
     s = savePlotsPng(robots, core::usToSeconds(now_us), run_dir + "/plots.png");
     if (!s) return s;
@@ -702,6 +941,8 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
   for (const MapChange& c : forklift.log())
     (c.added ? rr.containers_added : rr.containers_removed)++;
   rr.forklift_skipped = forklift.skipped();
+  rr.forklift_body = forklift.isBody();
+  rr.forklift = forklift.stats();
   for (auto& r : robots) {
     RobotRunResult x;
     x.name = r->spec.name;
@@ -727,6 +968,15 @@ Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& 
       x.false_changes_tolerant = f.false_changes_tolerant;
     }
     x.final_acceptance = r->last_acceptance;
+    if (const daemon::ExchangeCounters* c = r->brain->exchangeCounters(); c != nullptr) {
+      x.has_exchange = true;
+      x.exchange = *c;
+      if (const core::OccupancyGrid* map = r->brain->map(); map != nullptr) {
+        x.whole_map_wire_bytes = wholeMapWireBytes(*map, *r->brain->timeMap());
+        const std::int64_t cells = map->geometry().cellCount();
+        x.whole_map_raw_bytes = (cells + 3) / 4 + cells;
+      }
+    }
     rr.robots.push_back(x);
   }
   YAML::Emitter y;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/types/status.h"
+#include "daemon/exchange/exchange_types.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/metrics/metrics.h"
 
@@ -33,6 +34,13 @@ struct RobotRunResult {
   std::int64_t stale_cells = 0;    // cells the world changed that the map shows wrong at the end
   std::int64_t false_changes_tolerant = 0;  // false changes but surfaces one cell off
   double final_acceptance = -1.0;           // -1: the brain keeps no map
+  // Map exchange (daemon::MapExchange counters), when the brain runs one.
+  bool has_exchange = false;
+  daemon::ExchangeCounters exchange;
+  // The robot's final map + time-map sent whole on the same wire (every tile, compressed, in
+  // map_tiles_t batches: encoded bytes), and as the raw layout (cells / 4 + cells bytes).
+  std::int64_t whole_map_wire_bytes = 0;
+  std::int64_t whole_map_raw_bytes = 0;
 };
 
 // Figures of one run (one seed).
@@ -45,6 +53,8 @@ struct RunResult {
   int containers_added = 0;
   int containers_removed = 0;
   std::uint64_t forklift_skipped = 0;
+  bool forklift_body = false;  // the fork-lift drove (ForkliftMode::kBody)
+  ForkliftStats forklift;      // its counters when it did
   std::vector<RobotRunResult> robots;
 };
 
@@ -67,6 +77,14 @@ struct TeamSeries {
 // Writes the run's outputs into run_dir (created). Deterministic from the seed.
 core::Status runOnce(const Scenario& scenario, std::uint64_t seed, const std::string& run_dir,
                      const RunnerOptions& options, RunResult* result, TeamSeries* series);
+
+// Writes a picture of the scenario's world as the runners build it from seed (PNG,
+// scale pixels per grid cell): static structure black, filled slots green, empty slots pale
+// green, slots the fork-lift cannot change grey; for the fork-lift body its dock (orange
+// square) and each reachable slot's lane (a tick from its approach pose, blue where the lane
+// runs through other slots); the robots' start poses (red circles with their heading).
+core::Status saveLayoutPng(const Scenario& scenario, std::uint64_t seed, const std::string& path,
+                           double scale = 2.0);
 
 // Runs scenario.runs seeds (seed, seed + 1, ...) into out_dir/run-<seed>/ and writes
 // out_dir/summary.yaml, out_dir/localization_error_eq5.csv and out_dir/acceptance_mean.csv.

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <set>
 
+#include "simulator/sensors/profiles.h"
+
 namespace deltamap::sim {
 namespace {
 
@@ -27,6 +29,21 @@ void read(const YAML::Node& n, const char* key, T* out) {
   if (n[key]) *out = n[key].as<T>();
 }
 
+// Gives robots with `start: auto` the layout's start pose of their index.
+Status resolveAutoStarts(Scenario* s) {
+  for (std::size_t i = 0; i < s->robots.size(); ++i) {
+    RobotSpec& r = s->robots[i];
+    if (!r.start_auto) continue;
+    if (i >= s->layout.start_poses.size()) {
+      return invalidArgument("scenario.robots[" + std::to_string(i) +
+                             "].start: auto, but layout '" + s->layout.name + "' gives " +
+                             std::to_string(s->layout.start_poses.size()) + " start poses");
+    }
+    r.start = s->layout.start_poses[i];
+  }
+  return Status::ok();
+}
+
 Status parseSection(const YAML::Node& n, const std::string& what,
                     const std::set<std::string>& keys) {
   return checkKeys(n, keys, what);
@@ -45,11 +62,15 @@ Status parseRobots(const YAML::Node& list, Scenario* s) {
     RobotSpec spec;
     spec.name = "r" + std::to_string(i + 1);
     read(r, "name", &spec.name);
-    if (!r["start"] || !r["start"].IsSequence() || r["start"].size() != 3) {
-      return invalidArgument(what + ".start: expected [x_m, y_m, theta_deg]");
+    if (r["start"] && r["start"].IsScalar() && r["start"].as<std::string>() == "auto") {
+      spec.start_auto = true;
+    } else {
+      if (!r["start"] || !r["start"].IsSequence() || r["start"].size() != 3) {
+        return invalidArgument(what + ".start: expected [x_m, y_m, theta_deg] or auto");
+      }
+      spec.start = {r["start"][0].as<double>(), r["start"][1].as<double>(),
+                    core::normalizeAngle(r["start"][2].as<double>() * kDegToRad)};
     }
-    spec.start = {r["start"][0].as<double>(), r["start"][1].as<double>(),
-                  core::normalizeAngle(r["start"][2].as<double>() * kDegToRad)};
     read(r, "brain", &spec.brain);
     read(r, "clock_offset_s", &spec.clock_offset_s);
     if (const YAML::Node role = r["role"]) {
@@ -121,13 +142,39 @@ core::Result<Scenario> parseUnchecked(const YAML::Node& root, const std::string&
     }
   }
   if (const YAML::Node f = n["forklift"]) {
-    Status fk = parseSection(f, "scenario.forklift",
-                             {"period_s", "start_s", "clearance_m", "add_probability"});
+    Status fk = parseSection(
+        f, "scenario.forklift",
+        {"period_s", "start_s", "clearance_m", "add_probability", "mode", "speed_mps",
+         "approach_speed_mps", "turn_rate_radps", "dwell_s", "dock_dwell_s", "robot_margin_m",
+         "max_wait_s", "body_length_m", "body_width_m", "fork_length_m"});
     if (!fk) return fk;
     read(f, "period_s", &s.forklift.period_s);
     read(f, "start_s", &s.forklift.start_s);
     read(f, "clearance_m", &s.forklift.clearance_m);
     read(f, "add_probability", &s.forklift.add_probability);
+    if (f["mode"]) {
+      const std::string m = f["mode"].as<std::string>();
+      if (m == "auto") {
+        s.forklift.mode = ForkliftMode::kAuto;
+      } else if (m == "body") {
+        s.forklift.mode = ForkliftMode::kBody;
+      } else if (m == "teleport") {
+        s.forklift.mode = ForkliftMode::kTeleport;
+      } else {
+        return invalidArgument("scenario.forklift.mode: expected auto, body or teleport, got '" +
+                               m + "'");
+      }
+    }
+    read(f, "speed_mps", &s.forklift.speed_mps);
+    read(f, "approach_speed_mps", &s.forklift.approach_speed_mps);
+    read(f, "turn_rate_radps", &s.forklift.turn_rate_radps);
+    read(f, "dwell_s", &s.forklift.dwell_s);
+    read(f, "dock_dwell_s", &s.forklift.dock_dwell_s);
+    read(f, "robot_margin_m", &s.forklift.robot_margin_m);
+    read(f, "max_wait_s", &s.forklift.max_wait_s);
+    read(f, "body_length_m", &s.forklift.geometry.body_length_m);
+    read(f, "body_width_m", &s.forklift.geometry.body_width_m);
+    read(f, "fork_length_m", &s.forklift.geometry.fork_length_m);
   }
   if (const YAML::Node net = n["network"]) {
     Status nk = parseSection(net, "scenario.network",
@@ -150,19 +197,45 @@ core::Result<Scenario> parseUnchecked(const YAML::Node& root, const std::string&
     read(d, "max_wheel_speed_mps", &s.dynamics.max_wheel_speed_mps);
     read(d, "robot_radius_m", &s.dynamics.robot_radius_m);
   }
-  s.odometry.wheel_base_m = s.dynamics.wheel_base_m;
   if (const YAML::Node e = n["encoders"]) {
-    Status ek = parseSection(e, "scenario.encoders",
-                             {"ticks_per_mm", "left_radius_error", "right_radius_error",
-                              "random_sigma_per_sqrt_m", "slip_events_per_m", "slip_fraction_max"});
+    Status ek = parseSection(
+        e, "scenario.encoders",
+        {"profile", "ticks_per_mm", "left_radius_error", "right_radius_error",
+         "random_sigma_per_sqrt_m", "slip_events_per_m", "slip_fraction_max", "slip_model",
+         "slip_duration_min_s", "slip_duration_max_s", "slip_traction_loss_min",
+         "slip_both_wheels_probability", "wheel_base_error"});
     if (!ek) return ek;
+    if (e["profile"]) {
+      auto profile = odometryProfile(e["profile"].as<std::string>());
+      if (!profile) return profile.status();
+      s.encoders = *profile;
+    }
     read(e, "ticks_per_mm", &s.encoders.ticks_per_mm);
     read(e, "left_radius_error", &s.encoders.left_radius_error);
     read(e, "right_radius_error", &s.encoders.right_radius_error);
     read(e, "random_sigma_per_sqrt_m", &s.encoders.random_sigma_per_sqrt_m);
     read(e, "slip_events_per_m", &s.encoders.slip_events_per_m);
     read(e, "slip_fraction_max", &s.encoders.slip_fraction_max);
+    if (e["slip_model"]) {
+      const std::string m = e["slip_model"].as<std::string>();
+      if (m == "step") {
+        s.encoders.slip_model = SlipModel::kStep;
+      } else if (m == "traction") {
+        s.encoders.slip_model = SlipModel::kTraction;
+      } else {
+        return invalidArgument(
+            "scenario.encoders.slip_model: expected 'step' or 'traction', got '" + m + "'");
+      }
+    }
+    read(e, "slip_duration_min_s", &s.encoders.slip_duration_min_s);
+    read(e, "slip_duration_max_s", &s.encoders.slip_duration_max_s);
+    read(e, "slip_traction_loss_min", &s.encoders.slip_traction_loss_min);
+    read(e, "slip_both_wheels_probability", &s.encoders.slip_both_wheels_probability);
+    read(e, "wheel_base_error", &s.encoders.wheel_base_error);
   }
+  // The firmware's wheel base: the true one with the profile's type B error, unless the
+  // odometry section says it (the paper's files do).
+  s.odometry.wheel_base_m = s.dynamics.wheel_base_m * (1.0 + s.encoders.wheel_base_error);
   s.odometry.ticks_per_mm = s.encoders.ticks_per_mm;
   if (const YAML::Node o = n["odometry"]) {
     Status ok =
@@ -175,9 +248,17 @@ core::Result<Scenario> parseUnchecked(const YAML::Node& root, const std::string&
   if (const YAML::Node l = n["laser"]) {
     Status lk = parseSection(
         l, "scenario.laser",
-        {"beam_count", "fov_deg", "range_max_m", "range_min_m", "range_unit_m", "noise_sigma_m",
-         "invalid_probability", "rate_hz", "mount_x_m", "mount_y_m", "mount_theta_deg"});
+        {"profile", "beam_count", "fov_deg", "range_max_m", "range_min_m", "range_unit_m",
+         "noise_sigma_m", "invalid_probability", "rate_hz", "mount_x_m", "mount_y_m",
+         "mount_theta_deg", "range_bias_max_m", "dropout_probability", "beam_divergence_rad",
+         "mixed_pixel_separation_m", "mixed_pixel_probability", "short_return_probability",
+         "short_return_rate_per_m"});
     if (!lk) return lk;
+    if (l["profile"]) {
+      auto profile = laserProfile(l["profile"].as<std::string>());
+      if (!profile) return profile.status();
+      s.laser = *profile;
+    }
     read(l, "beam_count", &s.laser.beam_count);
     read(l, "fov_deg", &s.laser.fov_deg);
     read(l, "range_max_m", &s.laser.range_max_m);
@@ -190,6 +271,13 @@ core::Result<Scenario> parseUnchecked(const YAML::Node& root, const std::string&
     read(l, "mount_y_m", &s.laser.mount_y_m);
     if (l["mount_theta_deg"])
       s.laser.mount_theta_rad = l["mount_theta_deg"].as<double>() * kDegToRad;
+    read(l, "range_bias_max_m", &s.laser.range_bias_max_m);
+    read(l, "dropout_probability", &s.laser.dropout_probability);
+    read(l, "beam_divergence_rad", &s.laser.beam_divergence_rad);
+    read(l, "mixed_pixel_separation_m", &s.laser.mixed_pixel_separation_m);
+    read(l, "mixed_pixel_probability", &s.laser.mixed_pixel_probability);
+    read(l, "short_return_probability", &s.laser.short_return_probability);
+    read(l, "short_return_rate_per_m", &s.laser.short_return_rate_per_m);
   }
   if (const YAML::Node t = n["time_map"]) {
     Status tk = parseSection(t, "scenario.time_map", {"forgetting_time_s"});
@@ -199,6 +287,8 @@ core::Result<Scenario> parseUnchecked(const YAML::Node& root, const std::string&
   if (!n["robots"]) return invalidArgument("scenario.robots: missing");
   Status rs = parseRobots(n["robots"], &s);
   if (!rs) return rs;
+  Status starts = resolveAutoStarts(&s);
+  if (!starts) return starts;
   s.forklift.robot_radius_m = s.dynamics.robot_radius_m;
   Status v = s.validate();
   if (!v) return v;
@@ -269,6 +359,15 @@ core::Result<Scenario> parseScenario(const YAML::Node& root, const std::string& 
   } catch (const YAML::Exception& e) {
     return invalidArgument(std::string("scenario: ") + e.what());
   }
+}
+
+Status replaceLayout(const std::string& layout_path, Scenario* scenario) {
+  auto layout = loadLayoutFile(layout_path);
+  if (!layout) return layout.status();
+  scenario->layout = *layout;
+  Status starts = resolveAutoStarts(scenario);
+  if (!starts) return starts;
+  return scenario->validate();
 }
 
 core::Result<Scenario> loadScenarioFile(const std::string& path) {

@@ -10,11 +10,14 @@
 #include <atomic>
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "hal/lcm/channels.h"
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
+#include "simulator/world_server/truth_channels.h"
 #include "simulator/world_server/world_server.h"
 
 namespace {
@@ -59,10 +62,27 @@ int main(int argc, char** argv) {
                "serve LMS200 / P2OS emulators on ptys instead of LCM (real time)");
   app.add_option("--serial-dir", options.serial_dir,
                  "with --serial: symlinks <dir>/<robot>-laser and <dir>/<robot>-base to the ptys");
+  std::vector<std::string> outages;
+  app.add_option("--laser-outage", outages,
+                 "with --serial: NAME:START:END pulls robot NAME's laser cable (its pty closes) "
+                 "from START to END seconds; then a new laser appears behind the same link")
+      ->take_all();
   app.add_option("--out", options.out_dir,
-                 "write world_truth.yaml (ROS map; deltamap-map png makes a picture), "
-                 "world_initial.yaml, changes.csv (forklift log) "
-                 "and robot_<name>_truth.csv here");
+                 "write world_initial.yaml (the world at t = 0, the robots' prior map: at "
+                 "start), and at the end world_truth.yaml (ROS map; deltamap-map png makes a "
+                 "picture), changes.csv (forklift log) and robot_<name>_truth.csv here");
+  bool no_truth = false;
+  app.add_flag("--no-truth", no_truth,
+               "do not publish the simulator-only truth channels (<prefix>_R<id>_TRUTH: true "
+               "pose per scan; <prefix>_TRUTH_TILES: the ground-truth map) that monitors such "
+               "as deltamap-view score the team against");
+  app.add_option("--truth-refresh", options.truth_refresh_period_s,
+                 "simulated seconds between whole ground-truth map refreshes on "
+                 "<prefix>_TRUTH_TILES (changed tiles go out at once)")
+      ->capture_default_str();
+  app.add_option("--progress-period", options.progress_period_s,
+                 "wall seconds between progress lines (0: 0.5 on a terminal, else 10)")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress line on stderr");
   CLI11_PARSE(app, argc, argv);
 
@@ -71,9 +91,26 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "deltamap-world: %s\n", scenario.status().message().c_str());
     return 1;
   }
+  for (const std::string& o : outages) {
+    sim::LaserOutage outage;
+    const std::size_t a = o.find(':');
+    const std::size_t b = a == std::string::npos ? a : o.find(':', a + 1);
+    try {
+      if (b == std::string::npos) throw std::invalid_argument(o);
+      outage.robot = o.substr(0, a);
+      outage.start_s = std::stod(o.substr(a + 1, b - a - 1));
+      outage.end_s = std::stod(o.substr(b + 1));
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "deltamap-world: --laser-outage %s: expected NAME:START:END\n",
+                   o.c_str());
+      return 2;
+    }
+    options.laser_outages.push_back(outage);
+  }
   options.speed = speed;
   options.duration_s = duration_s < 0.0 ? scenario->duration_s : duration_s;
   options.progress = !quiet;
+  options.publish_truth = !no_truth;
   if (options.serial && !options.serial_dir.empty() && options.out_dir == options.serial_dir) {
     std::fprintf(stderr, "deltamap-world: --out and --serial-dir must differ\n");
     return 1;
@@ -120,6 +157,11 @@ int main(int argc, char** argv) {
     }
   }
   if (!options.serial) std::printf("clock %s\n", hal::simClockChannel(options.prefix).c_str());
+  if (!options.serial && options.publish_truth) {
+    std::printf("truth %s (per robot id), %s\n",
+                sim::simTruthPoseChannel(options.prefix, world.robotId(0)).c_str(),
+                sim::simTruthTilesChannel(options.prefix).c_str());
+  }
   std::fflush(stdout);
 
   struct sigaction action {};
@@ -139,12 +181,15 @@ int main(int argc, char** argv) {
   std::fprintf(stderr,
                "deltamap-world: %s after %.1f s simulated in %.1f s wall: %.1fx real time "
                "(asked %.1fx, slipped %.1f s); %llu scans, %llu odometry, %llu clock messages, "
-               "%llu publish errors, %d forklift changes\n",
+               "%llu truth poses, %llu truth tile batches, %llu publish errors, %d forklift "
+               "changes\n",
                g_stop.load() ? "stopped by signal" : "done", stats.simulated_s, stats.wall_s,
                stats.achieved_speed, options.speed, stats.slipped_s,
                static_cast<unsigned long long>(stats.scans_published),
                static_cast<unsigned long long>(stats.odometry_published),
                static_cast<unsigned long long>(stats.clock_published),
+               static_cast<unsigned long long>(stats.truth_poses_published),
+               static_cast<unsigned long long>(stats.truth_tile_batches),
                static_cast<unsigned long long>(stats.publish_errors), stats.changes);
   for (int i = 0; i < world.robotCount() && !options.serial; ++i) {
     const sim::CommandStats c = world.commandStats(i);

@@ -13,6 +13,7 @@
 #include "hal/lcm/channels.h"
 #include "hal/lcm/checked_decode.h"
 #include "hal/lcm/conversions.h"
+#include "simulator/world_server/truth_channels.h"
 
 namespace deltamap::sim {
 namespace {
@@ -53,6 +54,22 @@ Status WorldServerOptions::validate() const {
   }
   if (!(std::isfinite(max_lag_s) && max_lag_s > 0.0)) {
     return core::invalidArgument("max lag must be > 0 s");
+  }
+  if (!laser_outages.empty() && !serial) {
+    return core::invalidArgument("laser outages need --serial (they close the laser's pty)");
+  }
+  for (const LaserOutage& o : laser_outages) {
+    if (!(std::isfinite(o.start_s) && std::isfinite(o.end_s) && o.start_s >= 0.0 &&
+          o.end_s > o.start_s)) {
+      return core::invalidArgument("laser outage of " + o.robot + ": need 0 <= start < end");
+    }
+  }
+  if (!(std::isfinite(progress_period_s) && progress_period_s >= 0.0)) {
+    return core::invalidArgument("progress period must be >= 0 s");
+  }
+  if (!(std::isfinite(truth_refresh_period_s) && truth_refresh_period_s > 0.0 &&
+        truth_refresh_period_s <= 3600.0)) {
+    return core::invalidArgument("truth refresh period must be in (0, 3600] s");
   }
   return Status::ok();
 }
@@ -140,6 +157,8 @@ struct WorldServer::Robot {
   deltamap::laser_scan_t scan_message{};
   deltamap::odometry_t odometry_message{};
   std::unique_ptr<hal::RawSubscription> command_subscription;
+  std::unique_ptr<hal::RawPublisher> truth_publisher;  // null unless publish_truth
+  deltamap::pose_t truth_message{};
   deltamap::velocity_command_t decoded{};  // LCM handle thread only
   hal::SeqTracker seq_from_robot;          // LCM handle thread only
   hal::SeqTracker seq_from_others;         // LCM handle thread only
@@ -247,11 +266,24 @@ Status WorldServer::setUp() {
         lcm_, hal::simClockChannel(options_.prefix), kSmallBufferBytes);
     clock_message_.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
     clock_message_.header.sender_id = deltamap::header_t::WORLD_SERVER_ID;
+    if (options_.publish_truth) {
+      truth_tiles_ = std::make_unique<TruthTilePublisher>(
+          lcm_, simTruthTilesChannel(options_.prefix), team_->world().geometry());
+      truth_refresh_every_ = stepsOf(options_.truth_refresh_period_s, dt);
+    }
     for (auto& r : robots_) {
       r->scan_publisher = std::make_unique<hal::RawPublisher>(
           lcm_, hal::simRobotChannel(options_.prefix, r->id, hal::kSimScan), kScanBufferBytes);
       r->odometry_publisher = std::make_unique<hal::RawPublisher>(
           lcm_, hal::simRobotChannel(options_.prefix, r->id, hal::kSimOdom), kSmallBufferBytes);
+      if (options_.publish_truth) {
+        r->truth_publisher = std::make_unique<hal::RawPublisher>(
+            lcm_, simTruthPoseChannel(options_.prefix, r->id), kSmallBufferBytes);
+        r->truth_message.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
+        r->truth_message.header.sender_id = r->id;
+        r->truth_message.match_quality = 1.0f;
+        r->truth_message.tracking_state = deltamap::pose_t::TRACKING_OK;
+      }
       hal::reserveMessage(&r->scan_message);
       hal::reserveMessage(&r->decoded);
       r->scan_message.header.schema_version = deltamap::header_t::SCHEMA_VERSION;
@@ -274,6 +306,14 @@ Status WorldServer::setUp() {
 
 Status WorldServer::startSerial() {
   const Scenario& sc = team_->scenario();
+  for (const LaserOutage& o : options_.laser_outages) {
+    int index = -1;
+    for (int i = 0; i < robotCount(); ++i) {
+      if (robotName(i) == o.robot) index = i;
+    }
+    if (index < 0) return core::invalidArgument("laser outage: no robot named " + o.robot);
+    outage_robot_.push_back(index);
+  }
   if (!options_.serial_dir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(options_.serial_dir, ec);
@@ -283,12 +323,6 @@ Status WorldServer::startSerial() {
     const TeamRobot& hw = team_->robot(r->index);
     r->ranges = std::make_unique<WorldRangeSource>();
     r->motion = std::make_unique<WorldMotionModel>();
-    Lms200EmulatorOptions laser_options;
-    laser_options.seed = static_cast<std::uint32_t>(r->id);
-    laser_options.tx_lookahead_us = 20000;  // a loaded machine must not open inter-byte gaps
-    auto laser = Lms200Emulator::create(&wall_, r->ranges.get(), laser_options);
-    if (!laser) return Status(laser.status().code(), "laser pty: " + laser.status().message());
-    r->laser_emulator = std::move(*laser);
     auto pty = hal::PtyDevice::create();
     if (!pty) return Status(pty.status().code(), "base pty: " + pty.status().message());
     r->base_pty = std::move(*pty);
@@ -301,13 +335,49 @@ Status WorldServer::startSerial() {
         std::make_unique<P2osEmulator>(r->base_pty.get(), &wall_, r->motion.get(), base_options);
     if (!options_.serial_dir.empty()) {
       const std::string base = options_.serial_dir + "/" + hw.spec.name;
-      if (Status s = r->laser_emulator->linkSlave(base + "-laser"); !s) return s;
       if (Status s = r->base_pty->linkSlave(base + "-base"); !s) return s;
     }
-    r->laser_emulator->start();
+    if (Status s = plugLaser(r.get()); !s) return s;
     if (Status s = r->base_emulator->start(); !s) return s;
   }
   return Status::ok();
+}
+
+Status WorldServer::plugLaser(Robot* r) {
+  Lms200EmulatorOptions laser_options;
+  laser_options.seed = static_cast<std::uint32_t>(r->id);
+  laser_options.tx_lookahead_us = 20000;  // a loaded machine must not open inter-byte gaps
+  auto laser = Lms200Emulator::create(&wall_, r->ranges.get(), laser_options);
+  if (!laser) return Status(laser.status().code(), "laser pty: " + laser.status().message());
+  r->laser_emulator = std::move(*laser);
+  if (!options_.serial_dir.empty()) {
+    const std::string link = options_.serial_dir + "/" + robotName(r->index) + "-laser";
+    if (Status s = r->laser_emulator->linkSlave(link); !s) return s;
+  }
+  r->laser_emulator->start();
+  return Status::ok();
+}
+
+void WorldServer::applyLaserOutages() {
+  const double t_s = core::usToSeconds(team_->nowUs());
+  for (std::size_t k = 0; k < outage_robot_.size(); ++k) {
+    const LaserOutage& o = options_.laser_outages[k];
+    Robot& r = *robots_[outage_robot_[k]];
+    const bool out = t_s >= o.start_s && t_s < o.end_s;
+    if (out && r.laser_emulator != nullptr) {
+      r.laser_emulator.reset();  // stops it, closes the pty, removes the link
+      std::fprintf(stderr, "\ndeltamap-world: %.1f s: %s's laser cable pulled (pty closed)\n", t_s,
+                   o.robot.c_str());
+      std::lock_guard<std::mutex> lock(poses_mutex_);
+      ++stats_.laser_unplugs;
+    } else if (!out && t_s >= o.end_s && r.laser_emulator == nullptr) {
+      const Status s = plugLaser(&r);
+      std::fprintf(stderr, "\ndeltamap-world: %.1f s: %s's laser plugged in again%s%s\n", t_s,
+                   o.robot.c_str(), s.isOk() ? "" : ": ", s.isOk() ? "" : s.message().c_str());
+      std::lock_guard<std::mutex> lock(poses_mutex_);
+      ++stats_.laser_replugs;
+    }
+  }
 }
 
 Status WorldServer::openOutputs() {
@@ -315,6 +385,12 @@ Status WorldServer::openOutputs() {
   std::error_code ec;
   std::filesystem::create_directories(options_.out_dir, ec);
   if (ec) return ioError("cannot create " + options_.out_dir + ": " + ec.message());
+  // The world at t = 0 (the robots' prior map M0) at once, so robots can be started on it.
+  if (Status s = hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
+                                 core::toProbabilityGrid(team_->initialTruth()));
+      !s) {
+    return s;
+  }
   for (auto& r : robots_) {
     const std::string path = options_.out_dir + "/robot_" + robotName(r->index) + "_truth.csv";
     r->csv = std::fopen(path.c_str(), "wb");
@@ -417,9 +493,9 @@ void WorldServer::publishClock(float real_time_factor) {
   clock_message_.real_time_factor = real_time_factor;
   clock_message_.paused = false;
   if (clock_publisher_->publish(clock_message_).isOk()) {
-    ++stats_.clock_published;
+    ++step_counts_.clock;
   } else {
-    ++stats_.publish_errors;
+    ++step_counts_.errors;
   }
 }
 
@@ -437,7 +513,7 @@ void WorldServer::serveRobot(int i) {
     if (team_->laserDue(i)) {
       team_->simulateScan(i, &scan_);
       r.ranges->update(scan_);
-      ++stats_.scans_published;
+      ++step_counts_.scans;
     }
     return;
   }
@@ -450,9 +526,9 @@ void WorldServer::serveRobot(int i) {
     hal::odometryToMessage(odometry, status, &r.odometry_message);
     r.odometry_message.header.seq = r.odometry_publisher->nextSeq();
     if (r.odometry_publisher->publish(r.odometry_message).isOk()) {
-      ++stats_.odometry_published;
+      ++step_counts_.odometry;
     } else {
-      ++stats_.publish_errors;
+      ++step_counts_.errors;
     }
   }
   if (team_->laserDue(i)) {
@@ -460,9 +536,23 @@ void WorldServer::serveRobot(int i) {
     hal::scanToMessage(scan_, &r.scan_message);
     r.scan_message.header.seq = r.scan_publisher->nextSeq();
     if (r.scan_publisher->publish(r.scan_message).isOk()) {
-      ++stats_.scans_published;
+      ++step_counts_.scans;
     } else {
-      ++stats_.publish_errors;
+      ++step_counts_.errors;
+    }
+    if (r.truth_publisher != nullptr) {
+      // The pose the scan was simulated from, with the scan's stamp (the robot's clock).
+      const core::Pose2& gt = hw.drive->state().pose;
+      r.truth_message.header.seq = r.truth_publisher->nextSeq();
+      r.truth_message.header.stamp_us = scan_.stamp_us;
+      r.truth_message.x_m = gt.x_m;
+      r.truth_message.y_m = gt.y_m;
+      r.truth_message.theta_rad = core::normalizeAngle(gt.theta_rad);
+      if (r.truth_publisher->publish(r.truth_message).isOk()) {
+        ++step_counts_.truth;
+      } else {
+        ++step_counts_.errors;
+      }
     }
   }
 }
@@ -483,14 +573,36 @@ void WorldServer::record() {
 void WorldServer::stepOnce() {
   applyCommands();
   MapChange change;
-  team_->step(&change);
+  const bool changed = team_->step(&change);
+  std::uint64_t truth_batches = 0, truth_errors = 0;
   if (team_->stepCount() % clock_every_ == 0) publishClock(real_time_factor_);
+  if (truth_tiles_ != nullptr) {
+    if (changed) truth_tiles_->markChanged(team_->world().slotWindow(change.slot));
+    // The whole truth on the first step and every refresh period, the changed tiles at once.
+    const bool all = team_->stepCount() == 1 || team_->stepCount() % truth_refresh_every_ == 0;
+    if (all || changed) {
+      truth_batches = static_cast<std::uint64_t>(
+          truth_tiles_->publish(team_->world().truth(), team_->nowUs(), all));
+      truth_errors = truth_tiles_->errors() - truth_errors_seen_;
+      truth_errors_seen_ = truth_tiles_->errors();
+    }
+  }
+  if (!outage_robot_.empty()) applyLaserOutages();
   for (int i = 0; i < robotCount(); ++i) serveRobot(i);
   if (team_->stepCount() % record_every_ == 0) record();
   sim_us_.store(team_->nowUs(), std::memory_order_release);
   std::lock_guard<std::mutex> lock(poses_mutex_);
   for (int i = 0; i < robotCount(); ++i) poses_[i] = team_->robot(i).drive->state().pose;
   ++stats_.steps;
+  stats_.clock_published += step_counts_.clock;
+  stats_.scans_published += step_counts_.scans;
+  stats_.odometry_published += step_counts_.odometry;
+  stats_.truth_poses_published += step_counts_.truth;
+  stats_.publish_errors += step_counts_.errors;
+  step_counts_ = StepCounts{};
+  stats_.truth_tile_batches += truth_batches;
+  if (truth_tiles_ != nullptr) stats_.truth_tile_bytes = truth_tiles_->bytes();
+  stats_.publish_errors += truth_errors;
   stats_.simulated_s = core::usToSeconds(team_->nowUs());
   stats_.changes = static_cast<int>(team_->forklift().log().size());
 }
@@ -541,7 +653,11 @@ Status WorldServer::run(const std::atomic<bool>* stop) {
       stats_.slipped_s = slipped_s;
       stats_.achieved_speed = stats_.wall_s > 0.0 ? stats_.simulated_s / stats_.wall_s : 0.0;
     }
-    if (options_.progress && now_wall_us - last_progress_us_ >= (tty_ ? 500000 : 10000000)) {
+    const TimestampUs progress_every_us = options_.progress_period_s > 0.0
+                                              ? core::secondsToUs(options_.progress_period_s)
+                                          : tty_ ? 500000
+                                                 : 10000000;
+    if (options_.progress && now_wall_us - last_progress_us_ >= progress_every_us) {
       last_progress_us_ = now_wall_us;
       printProgress(false);
     }
@@ -595,9 +711,7 @@ Status WorldServer::writeOutputs() {
   const bool written = std::fwrite(changes.data(), 1, changes.size(), f) == changes.size();
   if (std::fclose(f) != 0 || !written) return ioError("cannot write " + changes_path);
   const core::ProbabilityGrid truth = core::toProbabilityGrid(team_->world().truth());
-  if (Status s = hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth); !s) return s;
-  return hal::saveRosMap(options_.out_dir + "/world_initial.yaml",
-                         core::toProbabilityGrid(team_->initialTruth()));
+  return hal::saveRosMap(options_.out_dir + "/world_truth.yaml", truth);
 }
 
 }  // namespace deltamap::sim

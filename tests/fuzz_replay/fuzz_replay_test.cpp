@@ -14,11 +14,16 @@
 #include "hal/carmen/carmen_log.h"
 #include "hal/files/pgm_codec.h"
 #include "hal/files/png_codec.h"
+#include "tests/fuzz/app_config_fuzz_body.h"
 #include "tests/fuzz/carmen_line_fuzz_body.h"
 #include "tests/fuzz/config_delta_mapper_fuzz_body.h"
+#include "tests/fuzz/exchange_on_message_fuzz_body.h"
 #include "tests/fuzz/files_fuzz_body.h"
 #include "tests/fuzz/lcm_checked_decode_fuzz_body.h"
+#include "tests/fuzz/persistence_snapshot_fuzz_body.h"
+#include "tests/fuzz/world_generator_fuzz_body.h"
 #include "tests/fuzz/world_layout_fuzz_body.h"
+#include "tests/fuzz_replay/exchange_seeds.h"
 #include "tests/fuzz_replay/lcm_seeds.h"
 #include "tests/fuzz_replay/replay_mutator.h"
 
@@ -119,6 +124,15 @@ TEST(LcmCheckedDecodeFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
     runOnce(hal::fuzzCheckedDecode, std::string(seed.begin(), seed.end()));
   }
   const std::vector<Bytes> committed = corpusSeeds("lcm_checked_decode_fuzz");
+  // The committed seeds are messages of the current schema (right hash, lengths and schema
+  // version; some are refused later on purpose, e.g. a zero timeout): a schema change that
+  // left them stale would leave the fuzzer stuck at the hash or version check.
+  for (const Bytes& seed : committed) {
+    const core::Status s = hal::fuzzSeedStatus(seed.data(), seed.size());
+    EXPECT_TRUE(s.isOk() || (s.code() != core::StatusCode::kDataLoss &&
+                             s.message().find("schema_version") == std::string::npos))
+        << "stale committed seed: " << s.toString();
+  }
   seeds.insert(seeds.end(), committed.begin(), committed.end());
   EXPECT_GT(replay(seeds, 800, 3000, 300, false, 16, hal::fuzzCheckedDecode), 10000);
   // Random bodies behind a correct hash.
@@ -127,6 +141,33 @@ TEST(LcmCheckedDecodeFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
     Bytes input = randomBytes(&rng, 1 + rng() % 200);
     input[0] |= 0x80;
     hal::fuzzCheckedDecode(input.data(), input.size());
+  }
+}
+
+TEST(ExchangeOnMessageFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
+  // The in-code seeds reach the merge: a fresh robot accepts their batches and asks for the
+  // versions the digest shows.
+  {
+    daemon::FuzzRobot robot = daemon::makeFuzzRobot(1000000);
+    const deltamap::map_tiles_t batch = exchangeSeedBatch(3, 5, 2);
+    std::vector<std::uint8_t> bytes(static_cast<std::size_t>(batch.getEncodedSize()));
+    batch.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    robot.exchange->onMessage(daemon::ExchangeChannel::kTiles, bytes.data(), bytes.size(), 1100000,
+                              robot.mapper.get());
+    EXPECT_EQ(robot.exchange->counters().batches_accepted, 1u);
+    EXPECT_GT(robot.exchange->counters().cells_changed, 0u);
+  }
+  std::vector<Bytes> seeds = seedsOf("exchange_on_message_fuzz", {});
+  for (const ExchangeSeed& s : exchangeSeeds()) seeds.push_back(s);
+  EXPECT_GE(replay(seeds, 150, 150, 400, false, 19, daemon::fuzzExchangeOnMessage), 750);
+  // Random bodies behind a correct hash on every channel.
+  std::mt19937 rng(20);
+  for (int i = 0; i < 300; ++i) {
+    Bytes input = randomBytes(&rng, 4 + rng() % 300);
+    input[0] = static_cast<std::uint8_t>(0x80 | (i % 4));
+    input[1] = 0;
+    input[2] = static_cast<std::uint8_t>(input.size() - 3);
+    daemon::fuzzExchangeOnMessage(input.data(), input.size());
   }
 }
 
@@ -148,9 +189,53 @@ TEST(DeltaMapperOptionsFuzzReplayTest, NonScalarKeysAreRefused) {
   }
 }
 
+TEST(SnapshotFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
+  // An in-code seed from the encoder itself, besides the committed ones.
+  daemon::SnapshotHeader h;
+  h.geometry = *core::GridGeometry::create({0, 0, 0}, 0.1, 5, 4);
+  h.sequence = 3;
+  h.pose_valid = true;
+  std::vector<std::int16_t> log_odds(20, 120);
+  std::vector<double> stamps(20, 0.7);
+  Bytes encoded(daemon::snapshotBytes(20));
+  daemon::encodeSnapshot(h, log_odds.data(), stamps.data(), 0.0, encoded.data());
+  const std::vector<Bytes> seeds = seedsOf("persistence_snapshot_fuzz", {encoded});
+  for (const Bytes& seed : seeds) {  // every seed is a valid snapshot
+    daemon::SnapshotHeader out;
+    EXPECT_TRUE(daemon::decodeSnapshotHeader(seed.data(), seed.size(), 1 << 16, &out).isOk());
+  }
+  EXPECT_GT(replay(seeds, 3000, 500, 600, false, 23, daemon::fuzzSnapshotDecode), 9000);
+}
+
+TEST(DaemonConfigFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
+  daemon::DaemonConfig config;
+  config.map_file = "map.yaml";
+  const std::vector<Bytes> seeds =
+      seedsOf("app_config_fuzz", {toBytes(daemon::printDaemonConfig(config))});
+  EXPECT_GT(replay(seeds, 300, 200, 200, true, 29, daemon::fuzzDaemonConfig), 1000);
+}
+
 TEST(LayoutFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   const std::vector<Bytes> seeds = seedsOf("world_layout_fuzz", {});
   EXPECT_GT(replay(seeds, 1500, 500, 200, true, 19, sim::fuzzLayout), 4000);
+}
+
+// The layout generator builds and checks a whole world per input (about 0.3 s), so a few
+// random parameter sets after the committed seeds.
+TEST(LayoutGeneratorFuzzReplayTest, SeedsAndRandomParametersRunClean) {
+  const std::vector<Bytes> seeds = seedsOf("world_generator_fuzz", {});
+  int generated = 0;
+  for (const Bytes& s : seeds) generated += sim::fuzzLayoutGenerator(s.data(), s.size()) ? 1 : 0;
+  EXPECT_EQ(generated, static_cast<int>(seeds.size()));  // the seeds are in band
+  std::mt19937 rng(23);
+  for (int k = 0; k < 6; ++k) {
+    Bytes b = randomBytes(&rng, 24);
+    b[8] = static_cast<std::uint8_t>(b[8] % 120);  // keep the buildings of the replay small
+    b[9] = static_cast<std::uint8_t>(b[9] % 100);
+    sim::fuzzLayoutGenerator(b.data(), b.size());
+  }
+  // Truncated input: every option from the zero bytes (depth 0: refused).
+  EXPECT_FALSE(sim::fuzzLayoutGenerator(nullptr, 0));
 }
 
 // Regression (world_layout_fuzz): a block of absurdly many slots validated, then expandSlots

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <stdlib.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -28,10 +30,11 @@ std::string readAll(const std::string& path) {
   return ss.str();
 }
 
+// A folder of this test's own (CTest runs tests in parallel: no fixed names).
 std::string outDir(const std::string& name) {
-  const std::string d = std::string(DELTAMAP_BINARY_DIR) + "/sim_test_out/" + name;
-  std::filesystem::remove_all(d);
-  return d;
+  std::string pattern = ::testing::TempDir() + "/sim_test_" + name + "_XXXXXX";
+  if (mkdtemp(pattern.data()) == nullptr) ADD_FAILURE() << "mkdtemp " << pattern;
+  return pattern;
 }
 
 // A short three-robot scenario with frequent forklift changes.
@@ -101,6 +104,124 @@ TEST(ScenarioTest, BadScenariosGiveClearErrors) {
   auto start = parseScenario(YAML::Load("robots: [{start: [2, 2]}]"), "");
   ASSERT_FALSE(start.isOk());
   EXPECT_NE(start.status().message().find("start"), std::string::npos);
+}
+
+TEST(ScenarioTest, ProfilesSetTheNoiseAndKeysOverrideSingleFields) {
+  const std::string robots = "robots: [{start: [2.5, 2.5, 0]}]\n";
+  auto s = parseScenario(YAML::Load("encoders: {profile: p3dx, random_sigma_per_sqrt_m: 0.004}\n"
+                                    "laser: {profile: lms200, beam_count: 361}\n" +
+                                    robots),
+                         "");
+  ASSERT_TRUE(s.isOk()) << s.status().toString();
+  EXPECT_EQ(s->encoders.slip_model, SlipModel::kTraction);
+  EXPECT_DOUBLE_EQ(s->encoders.left_radius_error, 0.004);
+  EXPECT_DOUBLE_EQ(s->encoders.random_sigma_per_sqrt_m, 0.004);  // overridden
+  // The firmware's wheel base carries the profile's 1 % type B error.
+  EXPECT_DOUBLE_EQ(s->odometry.wheel_base_m, s->dynamics.wheel_base_m * 1.01);
+  EXPECT_EQ(s->laser.beam_count, 361);
+  EXPECT_DOUBLE_EQ(s->laser.noise_sigma_m, 0.005);
+  EXPECT_GT(s->laser.beam_divergence_rad, 0.0);
+  // The paper profile is the paper files' noise, wheel base included, bit for bit.
+  auto file = loadScenarioFile(kConfig + "/single-robot.yaml");
+  auto paper = parseScenario(YAML::Load("encoders: {profile: paper}\n" + robots), "");
+  ASSERT_TRUE(file.isOk() && paper.isOk());
+  EXPECT_EQ(paper->encoders.left_radius_error, file->encoders.left_radius_error);
+  EXPECT_EQ(paper->encoders.random_sigma_per_sqrt_m, file->encoders.random_sigma_per_sqrt_m);
+  EXPECT_EQ(paper->encoders.slip_events_per_m, file->encoders.slip_events_per_m);
+  EXPECT_EQ(paper->encoders.slip_model, SlipModel::kStep);
+  EXPECT_EQ(paper->odometry.wheel_base_m, file->odometry.wheel_base_m);
+  for (const char* bad :
+       {"encoders: {profile: pioneer}\n", "encoders: {slip_model: skid}\n",
+        "laser: {profile: lms291}\n", "encoders: {profile: p3dx, slip_duration_min_s: 2}\n",
+        "laser: {dropout_probability: 1.5}\n"}) {
+    auto r = parseScenario(YAML::Load(std::string(bad) + robots), "");
+    EXPECT_FALSE(r.isOk()) << bad;
+  }
+}
+
+TEST(ScenarioTest, GeneratedLayoutsAndAutoStarts) {
+  auto s = parseScenario(YAML::Load("layout: {generate: {seed: 7}}\n"
+                                    "robots: [{start: auto}, {start: auto}]\n"),
+                         "");
+  ASSERT_TRUE(s.isOk()) << s.status().toString();
+  ASSERT_TRUE(s->layout.generated);
+  ASSERT_GE(s->layout.start_poses.size(), 2u);
+  EXPECT_EQ(s->robots[1].start.x_m, s->layout.start_poses[1].x_m);
+  EXPECT_EQ(s->robots[1].start.theta_rad, s->layout.start_poses[1].theta_rad);
+  auto too_many = parseScenario(YAML::Load("robots: [{start: auto}]\n"), "");  // Fig. 4 built in
+  ASSERT_FALSE(too_many.isOk());
+  EXPECT_NE(too_many.status().message().find("auto"), std::string::npos);
+  // deltamap-sim --layout: the shipped layouts all load, the robots take their start poses.
+  for (const char* name :
+       {"fig4", "gen-t1", "gen-t2", "gen-t3", "gen-e1", "gen-e2", "gen-e3", "gen-e4"}) {
+    Scenario sc = *s;
+    ASSERT_TRUE(replaceLayout(kConfig + "/layouts/" + name + ".yaml", &sc).isOk()) << name;
+    EXPECT_EQ(sc.layout.name, name == std::string("fig4") ? "paper-fig4" : name);
+    EXPECT_EQ(sc.robots[0].start.x_m, sc.layout.start_poses[0].x_m) << name;
+  }
+  for (const char* name : {"single-robot-p3dx.yaml", "single-robot-harsh.yaml"}) {
+    auto t = loadScenarioFile(kConfig + "/" + name);
+    ASSERT_TRUE(t.isOk()) << name << ": " << t.status().toString();
+    EXPECT_EQ(t->encoders.slip_model, SlipModel::kTraction) << name;
+    EXPECT_GT(t->laser.dropout_probability, 0.0) << name;
+    EXPECT_DOUBLE_EQ(t->duration_s, 7200.0);
+  }
+}
+
+TEST(BatchRunnerTest, GeneratedLayoutRunsWithTheForkliftBody) {
+  auto s = loadScenarioFile(kConfig + "/single-robot-p3dx.yaml");
+  ASSERT_TRUE(s.isOk()) << s.status().toString();
+  Scenario sc = *s;
+  sc.duration_s = 150.0;
+  sc.forklift.start_s = 5.0;
+  sc.forklift.period_s = 30.0;
+  sc.snapshot_period_s = 0.0;
+  RunnerOptions opt;
+  opt.progress = false;
+  const std::string dir = outDir("gen_body");
+  RunResult r;
+  ASSERT_TRUE(runOnce(sc, 100, dir, opt, &r, nullptr).isOk());
+  EXPECT_TRUE(r.forklift_body);
+  EXPECT_GE(r.changes, 2);
+  EXPECT_GT(r.forklift.distance_m, 20.0);
+  const std::string csv = readAll(dir + "/forklift.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 151);  // header + one row per second
+  auto summary = YAML::LoadFile(dir + "/summary.yaml");
+  EXPECT_EQ(summary["result"]["forklift"]["jobs"].as<int>(), static_cast<int>(r.forklift.jobs));
+  EXPECT_EQ(summary["layout"].as<std::string>(), "gen-t1");
+  // The layout picture of deltamap-sim --layout-png.
+  ASSERT_TRUE(saveLayoutPng(sc, 100, dir + "/layout.png").isOk());
+  EXPECT_GT(readAll(dir + "/layout.png").size(), 1000u);
+}
+
+TEST(BatchRunnerTest, PaperProfilesGiveByteIdenticalOutputs) {
+  // config/single-robot.yaml as shipped against the same file with its noise given by the
+  // paper profiles: every output byte the same.
+  YAML::Node root = YAML::LoadFile(kConfig + "/single-robot.yaml");
+  auto explicit_values = parseScenario(root, kConfig);
+  YAML::Node n = root["scenario"];
+  n["encoders"] = YAML::Load("{profile: paper}");
+  n.remove("odometry");
+  n["laser"] = YAML::Load("{profile: paper, beam_count: 181, range_max_m: 8.183, rate_hz: 10}");
+  auto profiles = parseScenario(root, kConfig);
+  ASSERT_TRUE(explicit_values.isOk() && profiles.isOk()) << profiles.status().toString();
+  Scenario a = *explicit_values, b = *profiles;
+  a.duration_s = b.duration_s = 90.0;
+  a.forklift.start_s = b.forklift.start_s = 5.0;
+  a.forklift.period_s = b.forklift.period_s = 10.0;
+  RunnerOptions opt;
+  opt.progress = false;
+  const std::string da = outDir("paper_a"), db = outDir("paper_b");
+  RunResult ra, rb;
+  ASSERT_TRUE(runOnce(a, 100, da, opt, &ra, nullptr).isOk());
+  ASSERT_TRUE(runOnce(b, 100, db, opt, &rb, nullptr).isOk());
+  EXPECT_GT(ra.changes, 5);
+  for (const char* f : {"robot_r1.csv", "changes.csv", "changes_seen.csv", "acceptance.csv",
+                        "robot_r1_map.pgm", "audit_r1.csv"}) {
+    const std::string x = readAll(da + "/" + f);
+    ASSERT_FALSE(x.empty()) << f;
+    EXPECT_EQ(x, readAll(db + "/" + f)) << f;
+  }
 }
 
 TEST(BatchRunnerTest, SameSeedGivesIdenticalOutputsDifferentSeedDoesNot) {
@@ -233,40 +354,47 @@ TEST(WanderPolicyTest, AvoidsObstaclesAndEscapesStallsTheRightWay) {
   EXPECT_LT(v, 0.0);
 }
 
-TEST(MapTileCodecTest, RoundTripAndMalformedMessages) {
-  const core::GridGeometry g = *core::GridGeometry::create({}, 0.05, 100, 80);
-  core::OccupancyGrid map(g, core::OccupancyGridOptions{});
-  core::TimeMap tm(g, core::TimeMapOptions{});
-  for (std::int64_t i = 0; i < g.cellCount(); ++i)
-    map.setLogOdds(i, static_cast<std::int16_t>((i * 37) % 900 - 450));
-  tm.step(100.0);
-  tm.touch(g.linear({40, 21}));
-  const core::CellWindow w{32, 16, 64, 48};
-  std::vector<std::uint8_t> msg;
-  encodeMapTile(w, map, tm, &msg);
-  ASSERT_EQ(msg.size(), 20u + 3u * 32u * 32u);
-  std::vector<std::int16_t> lo(1024);
-  std::vector<std::uint8_t> times(1024);
-  core::CellWindow out;
-  ASSERT_TRUE(decodeMapTile(msg.data(), msg.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  EXPECT_EQ(out.x0, 32);
-  EXPECT_EQ(out.y1, 48);
-  EXPECT_EQ(lo[5 * 32 + 8], map.logOdds(g.linear({40, 21})));
-  EXPECT_EQ(times[5 * 32 + 8], 255);
-  EXPECT_LT(times[0], 255);
-  // Truncated, wrong magic, window outside the map, oversize, length mismatch.
-  EXPECT_FALSE(decodeMapTile(msg.data(), 10, g, 1024, &out, lo.data(), times.data()).isOk());
-  std::vector<std::uint8_t> bad = msg;
-  bad[0] = 'X';
-  EXPECT_FALSE(
-      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  bad = msg;
-  bad[12] = 200;  // x1 = 200 > width
-  EXPECT_FALSE(
-      decodeMapTile(bad.data(), bad.size(), g, 1024, &out, lo.data(), times.data()).isOk());
-  EXPECT_FALSE(decodeMapTile(msg.data(), msg.size(), g, 512, &out, lo.data(), times.data()).isOk());
-  EXPECT_FALSE(
-      decodeMapTile(msg.data(), msg.size() - 1, g, 1024, &out, lo.data(), times.data()).isOk());
+// Δ-mapping robots run the daemon's map exchange (daemon::MapExchange) over the simulated
+// network: the same LCM messages on their channels, counted in the run's summary.
+TEST(BatchRunnerTest, DeltaMapperTeamRunsTheMapExchangeOverTheSimulatedNetwork) {
+  Scenario sc = shortScenario();
+  sc.duration_s = 60.0;
+  sc.forklift.start_s = 1.0;
+  sc.forklift.period_s = 1.0;
+  sc.robots.resize(2);
+  for (auto& r : sc.robots) r.brain = "delta_mapper";
+  sc.network.default_link.loss_probability = 0.3;
+  RunnerOptions opt;
+  opt.progress = false;
+  opt.write_maps = false;
+  const std::string out = outDir("exchange");
+  RunResult rr;
+  ASSERT_TRUE(runOnce(sc, 12, out, opt, &rr, nullptr).isOk());
+  ASSERT_EQ(rr.robots.size(), 2u);
+  std::uint64_t dispatches = 0, received = 0;
+  for (const RobotRunResult& r : rr.robots) {
+    ASSERT_TRUE(r.has_exchange) << r.name;
+    const daemon::ExchangeCounters& c = r.exchange;
+    // Digests go out from the start (the robots track), so each robot hears the other.
+    EXPECT_GT(c.digests_sent, 0u) << r.name;
+    EXPECT_GT(c.digests_accepted, 0u) << r.name;
+    EXPECT_GT(c.channel[static_cast<std::size_t>(daemon::ExchangeChannel::kDigest)].bytes_sent, 0u);
+    // Nothing the team sent was refused (the simulated network does not loop messages back).
+    for (std::uint64_t n : c.refused) EXPECT_EQ(n, 0u) << r.name;
+    EXPECT_GT(r.whole_map_wire_bytes, 0);
+    EXPECT_GT(r.whole_map_raw_bytes, r.whole_map_wire_bytes);
+    dispatches += c.dispatches;
+    received += c.tiles_received;
+  }
+  std::printf("exchange run: %llu dispatches, %llu tiles received\n",
+              static_cast<unsigned long long>(dispatches),
+              static_cast<unsigned long long>(received));
+  if (dispatches > 0) {
+    EXPECT_GT(received, 0u);
+  }
+  const std::string summary = readAll(out + "/summary.yaml");
+  EXPECT_NE(summary.find("mean_dispatch_vs_whole_map_wire"), std::string::npos);
+  EXPECT_NE(summary.find("tx_tiles"), std::string::npos);
 }
 
 // A test brain: drives straight, counts what it gets and talks to its team mates.
@@ -351,8 +479,9 @@ class AuditedDeltaMapperBrain final : public RobotBrain {
     inner_->onScan(scan, odometry);
   }
   void onOdometry(const core::Odometry& odometry) override { inner_->onOdometry(odometry); }
-  void onPeerMessage(int from, const std::uint8_t* data, std::size_t size) override {
-    inner_->onPeerMessage(from, data, size);
+  void onTeamMessage(int from, const char* channel, const std::uint8_t* data,
+                     std::size_t size) override {
+    inner_->onTeamMessage(from, channel, data, size);
   }
   core::Pose2 estimatedPose() const override { return inner_->estimatedPose(); }
   void velocityCommand(double* v, double* w) override { inner_->velocityCommand(v, w); }

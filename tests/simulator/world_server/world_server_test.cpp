@@ -1,6 +1,8 @@
 #include "simulator/world_server/world_server.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <sstream>
 #include <string>
@@ -23,10 +26,12 @@
 
 #include "hal/backends/backends.h"
 #include "hal/lcm/channels.h"
+#include "hal/lcm/checked_decode.h"
 #include "hal/lcm/lcm_clock.h"
 #include "hal/lcm/lcm_handle_thread.h"
 #include "simulator/batch_runner/scenario.h"
 #include "simulator/world_server/team_world.h"
+#include "simulator/world_server/truth_channels.h"
 #include "tests/support/allocation_counter.h"
 
 extern char** environ;
@@ -187,6 +192,205 @@ TEST(WorldServerTest, ScansOdometryAndClockCarrySimulatedTime) {
   EXPECT_EQ(stats.steps, 123u);
   EXPECT_EQ(stats.scans_published, 2u * 12u);
   EXPECT_EQ(stats.publish_errors, 0u);
+}
+
+// Collects every decoded message of one channel (LCM handle thread), for the truth tests.
+template <typename T>
+struct Collector {
+  Collector(::lcm::LCM* lcm, const std::string& channel)
+      : subscription(lcm, channel, &Collector::onMessage, this) {}
+  static void onMessage(void* self, const std::uint8_t* data, std::size_t size) {
+    auto* c = static_cast<Collector*>(self);
+    T m;
+    const core::Status s = hal::checkedDecode(data, size, &m);
+    std::lock_guard<std::mutex> lock(c->mutex);
+    if (s.isOk()) {
+      c->messages.push_back(m);
+    } else {
+      ++c->refused;
+    }
+  }
+  std::vector<T> take() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages;
+  }
+  std::size_t count() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return messages.size();
+  }
+  std::mutex mutex;
+  std::vector<T> messages;
+  int refused = 0;
+  hal::RawSubscription subscription;
+};
+
+TEST(WorldServerTest, TruthPosePairsWithEachScanByItsStamp) {
+  Scenario scenario = demoScenario(2);
+  scenario.robots[1].clock_offset_s = 3.0;  // pairing must follow the robot's own clock
+  ::lcm::LCM lcm("memq://");
+  auto server = WorldServer::create(scenario, 1, WorldServerOptions(), &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  Collector<deltamap::laser_scan_t> scans(&lcm, hal::simRobotChannel("SIM", 2, hal::kSimScan));
+  Collector<deltamap::pose_t> truth(&lcm, simTruthPoseChannel("SIM", 2));
+  auto r2 = openLcmRobot(&lcm, 2, 2000);
+  ASSERT_TRUE(r2);
+  hal::LcmHandleThread handler(&lcm);
+  ASSERT_TRUE(r2->base->command(0.3, 0.3).isOk());  // the truth must follow a moving robot
+  ASSERT_TRUE(eventually([&] { return world.commandStats(1).link.accepted == 1; }));
+  // Record the true pose at each of r2's scan steps while stepping 2 s.
+  std::vector<core::Pose2> expected;
+  while (world.simulationTimeUs() < 2000000) {
+    world.stepOnce();
+    if (world.team().laserDue(1)) expected.push_back(world.truePose(1));
+  }
+  ASSERT_EQ(expected.size(), 20u);
+  ASSERT_TRUE(eventually([&] { return truth.count() == 20 && scans.count() == 20; }));
+  const auto poses = truth.take();
+  const auto laser = scans.take();
+  EXPECT_EQ(truth.refused, 0);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    EXPECT_EQ(poses[k].header.sender_id, 2);
+    EXPECT_EQ(poses[k].header.seq, static_cast<std::int64_t>(k));
+    EXPECT_EQ(poses[k].header.stamp_us, laser[k].header.stamp_us) << k;
+    EXPECT_DOUBLE_EQ(poses[k].x_m, expected[k].x_m) << k;
+    EXPECT_DOUBLE_EQ(poses[k].y_m, expected[k].y_m) << k;
+    EXPECT_NEAR(poses[k].theta_rad, core::normalizeAngle(expected[k].theta_rad), 1e-12) << k;
+    EXPECT_EQ(poses[k].tracking_state, +deltamap::pose_t::TRACKING_OK);
+  }
+  EXPECT_GT(poses.back().header.stamp_us, 3000000);  // r2's clock runs 3 s ahead
+  EXPECT_GT(std::hypot(poses.back().x_m - poses.front().x_m, poses.back().y_m - poses.front().y_m),
+            0.2);
+  EXPECT_EQ(world.stats().truth_poses_published, 40u);  // both robots, 10 Hz
+
+  // With publish_truth off nothing goes out on the truth channels.
+  WorldServerOptions quiet;
+  quiet.publish_truth = false;
+  quiet.prefix = "QUIET";
+  auto silent = WorldServer::create(scenario, 1, quiet, &lcm);
+  ASSERT_TRUE(silent.isOk());
+  Collector<deltamap::pose_t> none(&lcm, simTruthPoseChannel("QUIET", 1));
+  stepUntil(silent->get(), 1000000);
+  EXPECT_GT((*silent)->stats().scans_published, 0u);
+  EXPECT_EQ((*silent)->stats().truth_poses_published, 0u);
+  EXPECT_EQ(none.count(), 0u);
+}
+
+// Raw truth batches (their checked decoding is under test).
+struct RawCollector {
+  RawCollector(::lcm::LCM* lcm, const std::string& channel)
+      : subscription(lcm, channel, &RawCollector::onMessage, this) {}
+  static void onMessage(void* self, const std::uint8_t* data, std::size_t size) {
+    auto* c = static_cast<RawCollector*>(self);
+    std::lock_guard<std::mutex> lock(c->mutex);
+    c->messages.emplace_back(data, data + size);
+  }
+  std::vector<std::vector<std::uint8_t>> take() {
+    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<std::vector<std::uint8_t>> out;
+    out.swap(messages);
+    return out;
+  }
+  std::mutex mutex;
+  std::vector<std::vector<std::uint8_t>> messages;
+  hal::RawSubscription subscription;
+};
+
+TEST(WorldServerTest, TruthTilesCarryTheWholeTruthThenEachForkliftChange) {
+  Scenario scenario = demoScenario(1);
+  scenario.forklift.start_s = 2.0;  // first change at 2 s, then every 30 s
+  ::lcm::LCM lcm("memq://");
+  WorldServerOptions options;
+  options.truth_refresh_period_s = 10.0;
+  auto server = WorldServer::create(scenario, 3, options, &lcm);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  RawCollector raw(&lcm, simTruthTilesChannel("SIM"));
+  hal::LcmHandleThread handler(&lcm);
+  TruthMapMirror mirror;
+  std::vector<std::uint8_t> scratch;
+  deltamap::map_tiles_t batch;
+  int batches = 0;
+  // Applies what arrived; returns the tiles of the batches taken, by linear index.
+  auto drain = [&] {
+    std::vector<int> tiles;
+    for (const auto& bytes : raw.take()) {
+      const core::Status s = checkedDecodeTruthTiles(bytes.data(), bytes.size(), &batch, &scratch);
+      EXPECT_TRUE(s.isOk()) << s.toString();
+      if (!s.isOk()) continue;
+      EXPECT_EQ(batch.header.sender_id, +deltamap::header_t::WORLD_SERVER_ID);
+      EXPECT_EQ(batch.header.seq, batches);
+      EXPECT_LE(batch.getEncodedSize(), +deltamap::map_tiles_t::MAX_ENCODED_BYTES);
+      ++batches;
+      EXPECT_TRUE(mirror.apply(batch).isOk());
+      for (int i = 0; i < batch.tile_count; ++i) {
+        tiles.push_back(batch.tile_y[i] * hal::tilesAlong(batch.geometry.width_cells) +
+                        batch.tile_x[i]);
+      }
+    }
+    return tiles;
+  };
+  std::vector<std::uint8_t> first_batch;
+  world.stepOnce();  // the first step sends the whole truth
+  ASSERT_TRUE(eventually([&] {
+    std::lock_guard<std::mutex> lock(raw.mutex);
+    if (!raw.messages.empty()) first_batch = raw.messages.front();
+    return !first_batch.empty();
+  }));
+  stepUntil(&world, 1000000);
+  ASSERT_TRUE(eventually([&] {
+    drain();
+    return mirror.hasGeometry() && mirror.tilesReceived() == mirror.tileCount();
+  })) << mirror.tilesReceived();
+  const core::TriStateGrid& truth = world.team().world().truth();
+  std::printf("[ figure ] whole truth: %d tiles in %llu batches, %llu bytes\n", mirror.tileCount(),
+              static_cast<unsigned long long>(world.stats().truth_tile_batches),
+              static_cast<unsigned long long>(world.stats().truth_tile_bytes));
+  EXPECT_TRUE(mirror.grid().geometry.sameAs(truth.geometry));
+  EXPECT_EQ(mirror.grid().cells, truth.cells);
+  const core::TriStateGrid before = truth;
+  // The change at 2 s: only the tiles it touched go out, with version 1, and the mirror holds
+  // the new truth cell for cell.
+  stepUntil(&world, 2100000);
+  ASSERT_EQ(world.stats().changes, 1);
+  std::vector<int> sent;
+  ASSERT_TRUE(eventually([&] {
+    for (int t : drain()) sent.push_back(t);
+    return !sent.empty();
+  }));
+  EXPECT_EQ(mirror.grid().cells, truth.cells);
+  EXPECT_NE(before.cells, truth.cells);
+  const core::CellWindow slot =
+      world.team().world().slotWindow(world.team().forklift().log()[0].slot);
+  for (int t : sent) {
+    const int tx = t % hal::tilesAlong(truth.geometry.width());
+    const int ty = t / hal::tilesAlong(truth.geometry.width());
+    EXPECT_TRUE(tx * 32 < slot.x1 && (tx + 1) * 32 > slot.x0 && ty * 32 < slot.y1 &&
+                (ty + 1) * 32 > slot.y0)
+        << "tile " << t << " outside the changed slot";
+  }
+  EXPECT_LE(sent.size(), 9u);  // a container of a few metres spans a few 1.6 m tiles
+  // Garbage, a truncated batch and the same batch from a robot are refused by the truth decoder.
+  std::vector<std::uint8_t> garbage(40, 0xA5);
+  EXPECT_FALSE(checkedDecodeTruthTiles(garbage.data(), garbage.size(), &batch, &scratch).isOk());
+  EXPECT_FALSE(
+      checkedDecodeTruthTiles(first_batch.data(), first_batch.size() - 3, &batch, &scratch).isOk());
+  std::vector<std::uint8_t> robot_batch = first_batch;
+  robot_batch[10] = robot_batch[11] = robot_batch[12] = 0;
+  robot_batch[13] = 1;
+  EXPECT_FALSE(
+      checkedDecodeTruthTiles(robot_batch.data(), robot_batch.size(), &batch, &scratch).isOk());
+  EXPECT_TRUE(
+      checkedDecodeTruthTiles(first_batch.data(), first_batch.size(), &batch, &scratch).isOk());
+  // Every refresh period the whole truth again.
+  stepUntil(&world, 10000000);
+  std::size_t refreshed = 0;
+  ASSERT_TRUE(eventually([&] {
+    refreshed += drain().size();
+    return refreshed == static_cast<std::size_t>(mirror.tileCount());
+  })) << refreshed;
+  EXPECT_GE(world.stats().truth_tile_batches, 3u);
+  EXPECT_EQ(world.stats().publish_errors, 0u);
 }
 
 TEST(WorldServerTest, CommandedVelocityMovesTheRobotUntilTheWatchdogStopsIt) {
@@ -488,6 +692,60 @@ TEST(WorldServerProcessTest, ServesRobotsOverMulticastInItsOwnNamespace) {
   EXPECT_GT(std::stod(x_m), 2.5 + 0.3) << last;
   EXPECT_TRUE(std::filesystem::exists(out + "/changes.csv"));
   EXPECT_TRUE(std::filesystem::exists(out + "/world_truth.yaml"));
+}
+
+// A pulled laser cable (serial mode): the pty closes under the driver that holds it (reads fail,
+// as when a USB adapter is unplugged), the link goes, and at the end of the outage a new laser
+// (a new pty, as after power-up) appears behind the same link, where the real driver starts.
+TEST(WorldServerTest, PulledLaserCableClosesThePtyAndANewLaserAppearsBehindTheLink) {
+  const Scenario scenario = demoScenario(1);
+  const std::string dir =
+      ::testing::TempDir() + "/world_server_outage." + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  WorldServerOptions options;
+  options.serial = true;
+  options.serial_dir = dir;
+  options.laser_outages = {{"r1", 1.0, 3.0}};
+  auto server = WorldServer::create(scenario, 1, options, nullptr);
+  ASSERT_TRUE(server.isOk()) << server.status().toString();
+  WorldServer& world = **server;
+  WorldServerOptions bad = options;
+  bad.laser_outages = {{"r9", 1.0, 3.0}};
+  EXPECT_FALSE(WorldServer::create(scenario, 1, bad, nullptr).isOk());  // no such robot
+  bad.laser_outages = {{"r1", 3.0, 1.0}};
+  EXPECT_FALSE(WorldServer::create(scenario, 1, bad, nullptr).isOk());
+  const std::string link = dir + "/r1-laser";
+  const int fd = ::open(link.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
+  ASSERT_GE(fd, 0) << link;
+  std::atomic<bool> stop{false};
+  std::thread runner([&] { EXPECT_TRUE(world.run(&stop).isOk()); });
+  // The cable goes: the open port hangs up and the link disappears.
+  EXPECT_TRUE(eventually(
+      [&] {
+        pollfd p{fd, POLLIN, 0};
+        return ::poll(&p, 1, 0) == 1 && (p.revents & (POLLHUP | POLLERR)) != 0;
+      },
+      kSerialWaitUs));
+  EXPECT_TRUE(eventually([&] { return world.stats().laser_unplugs == 1; }, kSerialWaitUs));
+  EXPECT_FALSE(std::filesystem::exists(link));
+  ::close(fd);
+  // It comes back: the driver starts on the new laser behind the same link.
+  ASSERT_TRUE(eventually([&] { return world.stats().laser_replugs == 1; }, kSerialWaitUs));
+  ASSERT_TRUE(std::filesystem::exists(link));
+  {
+    hal::HalConfig config;
+    config.laser_port = link;
+    config.base_port = dir + "/r1-base";
+    config.lms200.baud = 38400;
+    auto robot = hal::openBackends(config, nullptr);
+    ASSERT_TRUE(robot.isOk()) << robot.status().toString();
+    core::Scan scan;
+    ASSERT_TRUE((*robot)->laser->next(&scan, kSerialWaitUs).isOk());
+    EXPECT_EQ(scan.beam_count, 181);
+  }
+  stop.store(true);
+  runner.join();
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
