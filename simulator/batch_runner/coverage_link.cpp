@@ -6,56 +6,10 @@
 #include <functional>
 #include <map>
 
-#include "deltamap/auction_call_t.hpp"
-#include "deltamap/award_ack_t.hpp"
-#include "deltamap/award_t.hpp"
-#include "deltamap/bid_t.hpp"
-#include "deltamap/goal_t.hpp"
-#include "deltamap/header_t.hpp"
-#include "hal/lcm/checked_decode.h"
+#include "hal/lcm/auction_codec.h"
 #include "simulator/dynamics/diff_drive.h"
 
 namespace deltamap::sim {
-namespace {
-
-constexpr std::size_t kMaxMessageBytes = 256;  // every auction type is < 100 bytes encoded
-
-// The 8-byte type fingerprint LCM writes first (big-endian).
-std::int64_t fingerprint(const std::uint8_t* p) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
-  return static_cast<std::int64_t>(v);
-}
-
-std::int8_t goalStateToWire(core::GoalState s) {
-  switch (s) {
-    case core::GoalState::kAssigned:
-      return deltamap::goal_t::STATE_ASSIGNED;
-    case core::GoalState::kActive:
-      return deltamap::goal_t::STATE_ACTIVE;
-    case core::GoalState::kReached:
-      return deltamap::goal_t::STATE_REACHED;
-    case core::GoalState::kAbandoned:
-      return deltamap::goal_t::STATE_ABANDONED;
-  }
-  return deltamap::goal_t::STATE_ABANDONED;
-}
-
-core::GoalState goalStateFromWire(std::int8_t s) {
-  switch (s) {
-    case deltamap::goal_t::STATE_ASSIGNED:
-      return core::GoalState::kAssigned;
-    case deltamap::goal_t::STATE_ACTIVE:
-      return core::GoalState::kActive;
-    case deltamap::goal_t::STATE_REACHED:
-      return core::GoalState::kReached;
-    default:
-      return core::GoalState::kAbandoned;
-  }
-}
-
-}  // namespace
-
 core::Result<CoverageBrainOptions> parseCoverageOptions(const YAML::Node& node,
                                                         const BrainContext& context) {
   CoverageBrainOptions o;
@@ -147,189 +101,45 @@ core::Result<std::unique_ptr<CoverageLink>> CoverageLink::create(
 CoverageLink::CoverageLink(const BrainContext& context, const CoverageBrainOptions& options,
                            std::unique_ptr<core::CoverageMotion> motion)
     : context_(context), options_(options), motion_(std::move(motion)) {
-  buffer_.resize(kMaxMessageBytes);
+  buffer_.resize(hal::kMaxAuctionMessageBytes);
 }
 
 CoverageLink::~CoverageLink() = default;
-
-template <typename T>
-void CoverageLink::publish(T* msg, int to, std::int64_t* seq, core::TimestampUs now_us) {
-  msg->header.schema_version = deltamap::header_t::SCHEMA_VERSION;
-  msg->header.sender_id = context_.robot_index;
-  msg->header.seq = (*seq)++;
-  msg->header.stamp_us = now_us;
-  const int n = msg->encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-  if (n <= 0) return;
-  if (to >= 0) {
-    context_.peers->send(to, buffer_.data(), static_cast<std::size_t>(n));
-  } else {
-    context_.peers->broadcast(buffer_.data(), static_cast<std::size_t>(n));
-  }
-  ++sent_;
-}
 
 void CoverageLink::flush(core::TimestampUs now_us) {
   core::AuctionAgent& a = motion_->auction();
   for (int i = 0; i < a.outboxSize(); ++i) {
     const core::AuctionMessage& m = a.outboxMessage(i);
-    switch (m.type) {
-      case core::AuctionMessageType::kCall: {
-        deltamap::auction_call_t w{};
-        w.auction_id = m.call.auction_id;
-        w.goal_id = m.call.goal_id;
-        w.goal_x_m = m.call.x_m;
-        w.goal_y_m = m.call.y_m;
-        w.bid_timeout_ms = m.call.bid_timeout_ms;
-        w.round = m.call.round;
-        w.epoch = m.call.epoch;
-        publish(&w, -1, &seq_call_, now_us);
-        break;
-      }
-      case core::AuctionMessageType::kBid: {
-        deltamap::bid_t w{};
-        w.auctioneer_id = m.bid.auctioneer_id;
-        w.auction_id = m.bid.auction_id;
-        w.goal_id = m.bid.goal_id;
-        w.cost_m = m.bid.cost_m;
-        w.round = m.bid.round;
-        w.queue_length = m.bid.queue_length;
-        publish(&w, m.to, &seq_bid_, now_us);
-        break;
-      }
-      case core::AuctionMessageType::kAward: {
-        deltamap::award_t w{};
-        w.auction_id = m.award.auction_id;
-        w.goal_id = m.award.goal_id;
-        w.goal_x_m = m.award.x_m;
-        w.goal_y_m = m.award.y_m;
-        w.winner_id = m.award.winner_id;
-        w.winning_cost_m = m.award.cost_m;
-        w.ack_timeout_ms = m.award.ack_timeout_ms;
-        w.epoch = m.award.epoch;
-        w.round = m.award.round;
-        publish(&w, -1, &seq_award_, now_us);
-        break;
-      }
-      case core::AuctionMessageType::kAck: {
-        deltamap::award_ack_t w{};
-        w.auctioneer_id = m.ack.auctioneer_id;
-        w.auction_id = m.ack.auction_id;
-        w.goal_id = m.ack.goal_id;
-        w.accepted = m.ack.accepted;
-        w.round = m.ack.round;
-        publish(&w, m.to, &seq_ack_, now_us);
-        break;
-      }
-      case core::AuctionMessageType::kGoalStatus: {
-        deltamap::goal_t w{};
-        w.robot_id = m.status.robot_id;
-        w.owner_id = m.status.owner_id;
-        w.goal_id = m.status.goal_id;
-        w.x_m = m.status.x_m;
-        w.y_m = m.status.y_m;
-        w.source = deltamap::goal_t::SOURCE_AUCTION;
-        w.state = goalStateToWire(m.status.state);
-        w.round = m.status.round;
-        w.epoch = m.status.epoch;
-        publish(&w, -1, &seq_goal_, now_us);
-        break;
-      }
+    const int n = hal::encodeAuctionMessage(m, context_.robot_index, now_us, &seq_, buffer_.data(),
+                                            static_cast<int>(buffer_.size()));
+    if (n <= 0) continue;
+    if (m.to >= 0) {
+      context_.peers->send(m.to, buffer_.data(), static_cast<std::size_t>(n));
+    } else {
+      context_.peers->broadcast(buffer_.data(), static_cast<std::size_t>(n));
     }
+    ++sent_;
   }
   a.clearOutbox();
 }
 
 bool CoverageLink::onPeerMessage(int from, const std::uint8_t* data, std::size_t size) {
-  if (data == nullptr || size < 8) return false;
-  const std::int64_t hash = fingerprint(data);
-  const core::TimestampUs now = context_.clock->now();
-  core::AuctionAgent& a = motion_->auction();
   // The sender in the header must be the robot the network says it came from.
-  auto sender_ok = [&](const deltamap::header_t& h) { return h.sender_id == from; };
-  if (hash == deltamap::auction_call_t::getHash()) {
-    deltamap::auction_call_t w;
-    if (!hal::checkedDecode(data, size, &w).isOk() || !sender_ok(w.header)) {
+  const hal::AuctionDecodeResult r =
+      hal::decodeAuctionMessage(data, size, from, context_.robot_index, &inbound_);
+  switch (r) {
+    case hal::AuctionDecodeResult::kNotAuction:
+      return false;
+    case hal::AuctionDecodeResult::kMalformed:
       ++malformed_;
       return true;
-    }
-    core::AuctionCall c;
-    c.auctioneer_id = w.header.sender_id;
-    c.epoch = w.epoch;
-    c.auction_id = w.auction_id;
-    c.goal_id = w.goal_id;
-    c.round = w.round;
-    c.x_m = w.goal_x_m;
-    c.y_m = w.goal_y_m;
-    c.bid_timeout_ms = w.bid_timeout_ms;
-    a.onCall(c, now);
-  } else if (hash == deltamap::bid_t::getHash()) {
-    deltamap::bid_t w;
-    if (!hal::checkedDecode(data, size, &w).isOk() || !sender_ok(w.header)) {
-      ++malformed_;
-      return true;
-    }
-    core::AuctionBid b;
-    b.bidder_id = w.header.sender_id;
-    b.auctioneer_id = w.auctioneer_id;
-    b.auction_id = w.auction_id;
-    b.goal_id = w.goal_id;
-    b.round = w.round;
-    b.cost_m = w.cost_m;
-    b.queue_length = w.queue_length;
-    a.onBid(b, now);
-  } else if (hash == deltamap::award_t::getHash()) {
-    deltamap::award_t w;
-    if (!hal::checkedDecode(data, size, &w).isOk() || !sender_ok(w.header)) {
-      ++malformed_;
-      return true;
-    }
-    core::AuctionAward aw;
-    aw.auctioneer_id = w.header.sender_id;
-    aw.epoch = w.epoch;
-    aw.auction_id = w.auction_id;
-    aw.goal_id = w.goal_id;
-    aw.round = w.round;
-    aw.x_m = w.goal_x_m;
-    aw.y_m = w.goal_y_m;
-    aw.winner_id = w.winner_id;
-    aw.cost_m = w.winning_cost_m;
-    aw.ack_timeout_ms = w.ack_timeout_ms;
-    a.onAward(aw, now);
-  } else if (hash == deltamap::award_ack_t::getHash()) {
-    deltamap::award_ack_t w;
-    if (!hal::checkedDecode(data, size, &w).isOk() || !sender_ok(w.header)) {
-      ++malformed_;
-      return true;
-    }
-    core::AuctionAck k;
-    k.sender_id = w.header.sender_id;
-    k.auctioneer_id = w.auctioneer_id;
-    k.auction_id = w.auction_id;
-    k.goal_id = w.goal_id;
-    k.round = w.round;
-    k.accepted = w.accepted;
-    a.onAck(k, now);
-  } else if (hash == deltamap::goal_t::getHash()) {
-    deltamap::goal_t w;
-    if (!hal::checkedDecode(data, size, &w).isOk() || !sender_ok(w.header) ||
-        w.robot_id != w.header.sender_id) {
-      ++malformed_;
-      return true;
-    }
-    if (w.source != deltamap::goal_t::SOURCE_AUCTION) return true;  // operator goals: not ours
-    core::GoalStatus g;
-    g.robot_id = w.robot_id;
-    g.owner_id = w.owner_id;
-    g.goal_id = w.goal_id;
-    g.round = w.round;
-    g.epoch = w.epoch;
-    g.x_m = w.x_m;
-    g.y_m = w.y_m;
-    g.state = goalStateFromWire(w.state);
-    a.onGoalStatus(g, now);
-  } else {
-    return false;
+    case hal::AuctionDecodeResult::kIgnored:
+      return true;  // operator goals: not ours
+    case hal::AuctionDecodeResult::kOk:
+      break;
   }
+  const core::TimestampUs now = context_.clock->now();
+  hal::deliverAuctionMessage(inbound_, now, &motion_->auction());
   ++received_;
   flush(now);  // bids and acks go out at once
   return true;

@@ -14,6 +14,7 @@
 #include "core/types/pose2.h"
 #include "core/types/scan.h"
 #include "core/types/status.h"
+#include "hal/lcm/auction_codec.h"
 #include "simulator/batch_runner/robot_brain.h"
 
 namespace deltamap::sim {
@@ -73,8 +74,6 @@ class CoverageLink {
   CoverageLink(const BrainContext& context, const CoverageBrainOptions& options,
                std::unique_ptr<core::CoverageMotion> motion);
   void flush(core::TimestampUs now_us);
-  template <typename T>
-  void publish(T* msg, int to, std::int64_t* seq, core::TimestampUs now_us);
 
   BrainContext context_;
   CoverageBrainOptions options_;
@@ -84,7 +83,8 @@ class CoverageLink {
   bool driving_ = false;
   double v_ = 0.0, w_ = 0.0;
   std::vector<std::uint8_t> buffer_;
-  std::int64_t seq_call_ = 0, seq_bid_ = 0, seq_award_ = 0, seq_ack_ = 0, seq_goal_ = 0;
+  hal::AuctionWireSeq seq_;
+  core::AuctionMessage inbound_;
   std::uint64_t malformed_ = 0;
   std::uint64_t received_ = 0;
   std::uint64_t sent_ = 0;

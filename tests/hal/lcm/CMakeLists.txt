@@ -19,3 +19,8 @@ deltamap_test(tile_codec_test
   SOURCES tile_codec_test.cpp
   DEPS deltamap_hal_lcm deltamap_test_support ZLIB::ZLIB
   LABELS hal lcm)
+
+deltamap_test(auction_codec_test
+  SOURCES auction_codec_test.cpp
+  DEPS deltamap_hal_lcm deltamap_test_support
+  LABELS hal lcm auction)
