@@ -51,7 +51,7 @@ ASAN_TARGETS ?= core_types_test core_grid_test core_scan_test core_delta_mapper_
   daemon_config_test exchange_test fuzz_replay_test core_motion_test daemon_persistence_test \
   daemon_transport_test daemon_rt_loop_test daemon_app_test deltamap_view_test \
   sensor_profiles_test forklift_body_test layout_generator_test team_world_test \
-  core_coverage_test core_auction_test coverage_tool_test coverage_link_test
+  core_coverage_test core_auction_test coverage_tool_test coverage_link_test auction_codec_test
 test-asan: deps
 	@cmake -S . -B $(BUILD_ASAN) -G Ninja -DCMAKE_BUILD_TYPE=Release \
 	  -DDELTAMAP_SANITIZER=address -DDELTAMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) >/dev/null
