@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "daemon/exchange/exchange_config.h"
+#include "simulator/batch_runner/coverage_link.h"
 
 namespace deltamap::sim {
 
@@ -24,7 +25,8 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
     return core::invalidArgument("delta_mapper brain needs the initial map");
   }
   YAML::Node extra;
-  auto wander = parseWanderOptions(context.options, {"forgetting_time_s", "exchange"}, &extra);
+  auto wander =
+      parseWanderOptions(context.options, {"forgetting_time_s", "exchange", "coverage"}, &extra);
   if (!wander) return core::invalidArgument("delta_mapper " + wander.status().message());
   core::DeltaMapperOptions o;
   o.time_map = context.time_map;
@@ -54,8 +56,36 @@ core::Result<std::unique_ptr<RobotBrain>> DeltaMapperBrain::create(const BrainCo
   auto exchange = daemon::MapExchange::create(xo, **mapper);
   if (!exchange)
     return core::invalidArgument("delta_mapper exchange: " + exchange.status().message());
-  return std::unique_ptr<RobotBrain>(
+  std::unique_ptr<DeltaMapperBrain> brain(
       new DeltaMapperBrain(context, *wander, std::move(*mapper), std::move(*exchange)));
+  if (extra["coverage"]) {
+    auto coverage = parseCoverageOptions(extra["coverage"], context);
+    if (!coverage) return core::invalidArgument("delta_mapper " + coverage.status().message());
+    auto link = CoverageLink::create(context, *coverage, initial.geometry());
+    if (!link) return link.status();
+    brain->coverage_ = std::move(*link);
+  }
+  return std::unique_ptr<RobotBrain>(std::move(brain));
+}
+
+DeltaMapperBrain::~DeltaMapperBrain() = default;
+
+void DeltaMapperBrain::velocityCommand(double* v_mps, double* w_radps) {
+  if (coverage_ != nullptr && coverage_->enabled()) {
+    coverage_->command(v_mps, w_radps);  // coverage, or the wander through its safety filter
+  } else {
+    policy_.command(v_mps, w_radps);
+  }
+}
+
+void DeltaMapperBrain::onStall() {
+  policy_.onStall();
+  if (coverage_ != nullptr) coverage_->onStall();
+}
+
+std::vector<std::pair<std::string, std::string>> DeltaMapperBrain::extraOutputs() const {
+  if (coverage_ == nullptr) return {};
+  return {{"coverage_" + context_.robot_name + ".yaml", coverage_->summaryYaml()}};
 }
 
 void DeltaMapperBrain::onOdometry(const core::Odometry& odometry) {
@@ -79,6 +109,12 @@ void DeltaMapperBrain::onScan(const core::Scan& scan, const core::Odometry& odom
   mapper_->onScan(scan);
   last_scan_us_ = scan.stamp_us;
   policy_.onScan(scan);
+  if (coverage_ != nullptr) {
+    double v = 0.0, w = 0.0;
+    policy_.command(&v, &w);
+    coverage_->onScan(mapper_->map(), mapper_->timeMap(), estimatedPose(),
+                      mapper_->estimate().state == core::TrackingState::kTracking, scan, v, w);
+  }
   const std::uint64_t merged_before = mapper_->counters().merges_accepted;
   if (mapper_->phase() == core::DeltaMapperPhase::kJobReady) runJobAndAudit(scan);
   // The loop's exchange duties (Algorithm 1, line 14: dispatch after an accepted Δ-map).
@@ -199,8 +235,9 @@ void DeltaMapperBrain::runJobAndAudit(const core::Scan& scan) {
   audit_ += '\n';
 }
 
-void DeltaMapperBrain::onTeamMessage(int /*from*/, const char* channel, const std::uint8_t* data,
+void DeltaMapperBrain::onTeamMessage(int from, const char* channel, const std::uint8_t* data,
                                      std::size_t size) {
+  if (coverage_ != nullptr && coverage_->onPeerMessage(from, data, size)) return;
   exchange_->onMessage(channel, data, size, now(), mapper_.get());
 }
 

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/delta_mapper/delta_mapper.h"
@@ -11,6 +12,8 @@
 #include "simulator/batch_runner/wander_brain.h"
 
 namespace deltamap::sim {
+
+class CoverageLink;
 
 // Counters of the Δ-mapping brain (beyond DeltaMapper's and the exchange's own).
 struct DeltaMapperBrainStats {
@@ -29,6 +32,7 @@ struct DeltaMapperBrainStats {
 class DeltaMapperBrain final : public RobotBrain {
  public:
   static core::Result<std::unique_ptr<RobotBrain>> create(const BrainContext& context);
+  ~DeltaMapperBrain() override;
 
   void onScan(const core::Scan& scan, const core::Odometry& odometry) override;
   void onOdometry(const core::Odometry& odometry) override;
@@ -38,10 +42,13 @@ class DeltaMapperBrain final : public RobotBrain {
     return &exchange_->counters();
   }
   core::Pose2 estimatedPose() const override;
-  void velocityCommand(double* v_mps, double* w_radps) override { policy_.command(v_mps, w_radps); }
+  // With brain_options.coverage: the coverage motion's command, or the wander's through the
+  // follower's safety filter; else the wander's.
+  void velocityCommand(double* v_mps, double* w_radps) override;
   const core::OccupancyGrid* map() const override { return &mapper_->map(); }
   const core::TimeMap* timeMap() const override { return &mapper_->timeMap(); }
-  void onStall() override { policy_.onStall(); }
+  void onStall() override;
+  std::vector<std::pair<std::string, std::string>> extraOutputs() const override;
   const DeltaMapperBrainStats& stats() const { return stats_; }
   // One row per local Δ-mapping job; with the simulator's ground truth, what an accepted merge
   // changed in the map, split into cells now right and cells now wrong.
@@ -61,6 +68,7 @@ class DeltaMapperBrain final : public RobotBrain {
   std::unique_ptr<core::DeltaMapper> mapper_;
   std::unique_ptr<core::LocalDeltaMappingJob> job_;
   std::unique_ptr<daemon::MapExchange> exchange_;
+  std::unique_ptr<CoverageLink> coverage_;  // null unless brain_options.coverage is given
   bool initialized_ = false;
   core::Odometry last_odometry_;
   core::TimestampUs last_scan_us_ = 0;
