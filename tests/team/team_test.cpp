@@ -513,6 +513,7 @@ TEST(TeamTest, APulledLaserCableStopsTheBaseUntilTheLaserIsBack) {
   options.serial = true;
   options.world_args = {"--laser-outage",
                         "r1:" + std::to_string(kOutFromS) + ":" + std::to_string(kOutUntilS)};
+  const double launched_s = wallS();  // the serial world runs in real time from about here
   auto started = TeamRun::start(options, dir);
   ASSERT_TRUE(started.isOk()) << started.status().toString();
   TeamRun& run = **started;
@@ -534,7 +535,11 @@ TEST(TeamTest, APulledLaserCableStopsTheBaseUntilTheLaserIsBack) {
   run.withMonitor([&](tools::TeamMonitor& m) {
     faults_before = std::max<std::int64_t>(0, m.robots().at(1).counter("laser.faults"));
   });
-  // The cable goes: the daemon reports a fault.
+  // The cable goes: the daemon reports a fault. Wait for the outage itself first: on a loaded
+  // machine the emulator may go quiet long enough for an earlier fault of its own, which the
+  // daemon recovers from, and that one must not pass for the outage.
+  const double outage_wall_s = launched_s + kOutFromS + 1.0;
+  while (wallS() < outage_wall_s) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_TRUE(run.waitUntil(
       [&](tools::TeamMonitor& m) { return mode(m) == deltamap::robot_status_t::MODE_FAULT; },
       kOutUntilS + 30.0))
