@@ -41,11 +41,15 @@ bool eventually(P pred, int tenths_of_second = 300) {
 // The latest status of one robot, decoded on the daemon's LCM thread.
 class StatusWatch {
  public:
-  StatusWatch(::lcm::LCM* lcm, int robot_id) {
-    subscription_ = lcm_subscribe(lcm->getUnderlyingLCM(),
-                                  hal::robotChannel(robot_id, hal::kRobotStatus).c_str(),
+  StatusWatch(::lcm::LCM* lcm, int robot_id) : lcm_(lcm->getUnderlyingLCM()) {
+    subscription_ = lcm_subscribe(lcm_, hal::robotChannel(robot_id, hal::kRobotStatus).c_str(),
                                   &StatusWatch::onMessage, this);
   }
+  // Unsubscribing waits for a callback in progress on the daemon's LCM thread, so none runs
+  // on a destroyed watch.
+  ~StatusWatch() { lcm_unsubscribe(lcm_, subscription_); }
+  StatusWatch(const StatusWatch&) = delete;
+  StatusWatch& operator=(const StatusWatch&) = delete;
   static void onMessage(const lcm_recv_buf_t* rbuf, const char*, void* user) {
     auto* self = static_cast<StatusWatch*>(user);
     deltamap::robot_status_t m;
@@ -71,6 +75,7 @@ class StatusWatch {
   }
 
  private:
+  lcm_t* lcm_;
   lcm_subscription_t* subscription_ = nullptr;
   std::mutex mutex_;
   deltamap::robot_status_t last_{};

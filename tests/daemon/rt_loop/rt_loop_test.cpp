@@ -34,8 +34,8 @@ constexpr std::int8_t kTrackingOk = deltamap::pose_t::TRACKING_OK;
 constexpr std::int16_t kMaxCounters = deltamap::robot_status_t::MAX_COUNTERS;
 
 template <typename P>
-bool eventually(P pred) {
-  for (int i = 0; i < 500 && !pred(); ++i) usleep(10000);
+bool eventually(P pred, int timeout_s = 5) {
+  for (int i = 0; i < timeout_s * 100 && !pred(); ++i) usleep(10000);
   return pred();
 }
 
@@ -379,7 +379,9 @@ TEST(RtLoopTest, ASlowJobNeverDelaysAScan) {
   EXPECT_EQ(rig.loop_->counters().jobs_applied, 0u);
   EXPECT_EQ(rig.loop_->counters().jobs_submitted, 1u);  // no second job while one runs
   release.store(true);
-  ASSERT_TRUE(eventually([&] { return rig.worker_->finished() || !rig.worker_->busy(); }));
+  // The released job runs now: minutes under TSan on a loaded machine, so a generous bound.
+  ASSERT_TRUE(eventually([&] { return rig.worker_->finished() || !rig.worker_->busy(); },
+                         /*timeout_s=*/120));
   rig.cycles(1);
   EXPECT_EQ(rig.loop_->counters().jobs_applied, 1u);
   EXPECT_NE(rig.loop_->lastJob().verdict, 0);
