@@ -10,4 +10,5 @@ deltamap_library(deltamap_daemon_hal_config
 # The whole deltamapd configuration (robot, map, LCM, HAL, mapping, motion, loop, persistence).
 deltamap_library(deltamap_daemon_daemon_config
   SOURCES daemon_config.cpp
-  PUBLIC_DEPS deltamap_daemon_hal_config deltamap_core_motion deltamap_daemon_exchange)
+  PUBLIC_DEPS deltamap_daemon_hal_config deltamap_core_motion deltamap_core_coverage
+              deltamap_daemon_exchange)

@@ -1,5 +1,6 @@
 #include "daemon/config/daemon_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -21,9 +22,31 @@ std::string folderOf(const std::string& path) {
 
 }  // namespace
 
+const char* motionPolicyName(MotionPolicy p) {
+  return p == MotionPolicy::kCoverage ? "coverage" : "wander";
+}
+
+core::Result<MotionPolicy> parseMotionPolicy(const std::string& name) {
+  if (name == "wander") return MotionPolicy::kWander;
+  if (name == "coverage") return MotionPolicy::kCoverage;
+  return core::invalidArgument("'" + name + "' is not a policy (expected wander or coverage)");
+}
+
 core::Status MotionConfig::validate() const {
   if (auto s = wander.validate(); !s.isOk()) return core::invalidArgument("motion: " + s.message());
   if (seed < 0) return core::invalidArgument("motion.seed must be >= 0");
+  if (policy != MotionPolicy::kCoverage) return core::Status::ok();
+  if (!(coverage_start_s >= 0.0) || !std::isfinite(coverage_start_s)) {
+    return core::invalidArgument("motion.coverage.start_s must be >= 0");
+  }
+  const std::vector<int>& team = coverage.auction.team_ids;
+  if (std::find(team.begin(), team.end(), coverage.auction.self_id) == team.end()) {
+    return core::invalidArgument("motion.coverage.team must list this robot's id (" +
+                                 std::to_string(coverage.auction.self_id) + ")");
+  }
+  if (auto s = coverage.validate(); !s.isOk()) {
+    return core::invalidArgument("motion.coverage: " + s.message());
+  }
   return core::Status::ok();
 }
 
@@ -87,6 +110,13 @@ core::Status readDaemonConfig(const YAML::Node& root_in, const std::string& sour
   if (auto s = errorsToStatus(source, errors); !s.isOk()) return s;
   if (!hal_robot_id_given) config->hal.lcm.robot_id = config->robot_id;
   config->exchange.robot_id = config->robot_id;
+  // The coverage motion's identity and footprint (one radius for the planner and the follower;
+  // the comfort clearance at least the blocking clearance, as deltamap-sim does).
+  core::CoverageMotionOptions& cov = config->motion.coverage;
+  cov.auction.self_id = config->robot_id;
+  cov.follower.robot_radius_m = cov.planner.robot_radius_m;
+  cov.planner.comfort_clearance_m = std::max(
+      cov.planner.comfort_clearance_m, cov.planner.robot_radius_m + cov.planner.safety_margin_m);
   config->map_file = resolve(base_dir, config->map_file);
   config->persistence.snapshot_dir = resolve(base_dir, config->persistence.snapshot_dir);
   config->persistence.output_dir = resolve(base_dir, config->persistence.output_dir);

@@ -6,6 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "core/coverage/coverage_motion.h"
 #include "core/delta_mapper/delta_mapper.h"
 #include "core/motion/wander_policy.h"
 #include "core/types/pose2.h"
@@ -19,11 +20,23 @@
 
 namespace deltamap::daemon {
 
-// How the robot moves (the wander with obstacle avoidance for now; coverage comes later).
+// How the robot moves: the wander with obstacle avoidance, or the paper's coverage (time-map
+// skeleton goals shared out by the distributed auction, wavefront paths, the path follower)
+// with the wander as its fall-back (no goal, no path, not localised).
+enum class MotionPolicy : std::uint8_t { kWander, kCoverage };
+const char* motionPolicyName(MotionPolicy p);
+core::Result<MotionPolicy> parseMotionPolicy(const std::string& name);
+
 struct MotionConfig {
   bool enabled = true;  // false: the base is never commanded (a robot pushed by hand, a bench)
   std::int64_t seed = 1;
+  MotionPolicy policy = MotionPolicy::kWander;
   core::WanderOptions wander;
+  // policy coverage: seconds of robot clock after the first scan before coverage starts (the
+  // paper's rovers wander first, then cover); the auction's rotation is coverage.auction.team_ids
+  // (deltamapd has no roster: every robot of the team lists the same ids), self_id the robot id.
+  double coverage_start_s = 5.0;
+  core::CoverageMotionOptions coverage;
   core::Status validate() const;
 };
 
@@ -68,6 +81,42 @@ struct DaemonConfig {
   core::Status validate() const;
 };
 
+// The motion.coverage keys (always read and printed; used with motion.policy coverage).
+template <typename V>
+void visitCoverageConfig(V& s, MotionConfig* m) {
+  core::CoverageMotionOptions& c = m->coverage;
+  s.value("start_s", &m->coverage_start_s, 0.0, 1e6);
+  s.value("team", &c.auction.team_ids, 0, 255);
+  s.value("robot_radius_m", &c.planner.robot_radius_m, 0.01, 5.0);
+  s.value("safety_margin_m", &c.planner.safety_margin_m, 0.0, 5.0);
+  s.value("comfort_clearance_m", &c.planner.comfort_clearance_m, 0.0, 20.0);
+  s.value("reliability_threshold", &c.goals.reliability_threshold, 0.0, 1.0);
+  s.value("threshold_quantile", &c.goals.threshold_quantile, 0.0, 1.0);
+  s.value("max_threshold", &c.goals.max_threshold, 0.0, 1.0);
+  s.value("goal_snap_m", &c.goals.goal_snap_m, 0.0, 100.0);
+  s.value("min_goal_separation_m", &c.goals.min_goal_separation_m, 0.0, 1000.0);
+  s.value("goals_per_robot", &c.goals.goals_per_robot, 1, 32);
+  s.value("opening_radius_cells", &c.goals.opening_radius_cells, 0, 20);
+  s.value("max_v_mps", &c.follower.max_v_mps, 0.01, 5.0);
+  s.value("max_w_radps", &c.follower.max_w_radps, 0.01, 10.0);
+  s.value("max_accel_mps2", &c.follower.max_accel_mps2, 0.01, 10.0);
+  s.value("max_decel_mps2", &c.follower.max_decel_mps2, 0.01, 10.0);
+  s.value("avoid_margin_m", &c.follower.avoid_margin_m, 0.0, 5.0);
+  s.value("epoch_interval_s", &c.auction.epoch_interval_s, 0.1, 3600.0);
+  s.value("bid_timeout_ms", &c.auction.bid_timeout_ms, 1, 60000);
+  s.value("ack_timeout_ms", &c.auction.ack_timeout_ms, 1, 60000);
+  s.value("max_queue", &c.auction.max_queue, 1, core::kMaxQueue);
+  s.value("lease_s", &c.auction.lease_s, 0.1, 3600.0);
+  s.value("recently_reached_s", &c.auction.recently_reached_s, 0.0, 1e5);
+  s.value("no_taker_cooldown_s", &c.auction.no_taker_cooldown_s, 0.0, 1e5);
+  s.value("covered_value", &c.covered_value, 0.0, 1.0);
+  s.value("covered_reach_m", &c.covered_reach_m, 0.0, 100.0);
+  s.value("covered_radius_m", &c.covered_radius_m, 0.0, 100.0);
+  s.value("covered_fraction", &c.covered_fraction, 0.0, 1.0);
+  s.value("max_replans", &c.max_replans, 0, 100);
+  s.value("map_refresh_s", &c.map_refresh_s, 0.1, 3600.0);
+}
+
 // One list of the top-level keys and sections for reading and printing (see
 // visitDeltaMapperOptions). `errors` collects enumeration errors of the hal section.
 template <typename V>
@@ -90,6 +139,14 @@ void visitDaemonConfig(V& v, DaemonConfig* c, std::vector<std::string>* errors) 
     s.value("front_half_angle_deg", &w.front_half_angle_deg, 1.0, 90.0);
     s.value("wander_change_s", &w.wander_change_s, 0.01, 3600.0);
     s.value("scan_period_s", &w.scan_period_s, 0.001, 1.0);
+    std::string policy = motionPolicyName(c->motion.policy);
+    s.value("policy", &policy);
+    if (auto p = parseMotionPolicy(policy); p.isOk()) {
+      c->motion.policy = *p;
+    } else {
+      errors->push_back("motion.policy: " + p.status().message());
+    }
+    s.section("coverage", [&](auto& cs) { visitCoverageConfig(cs, &c->motion); });
   });
   v.section("loop", [&](auto& s) {
     LoopOptions& l = c->loop;

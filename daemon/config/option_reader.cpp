@@ -110,6 +110,32 @@ void OptionReader::read(const char* key, core::Pose2* value) {
   }
 }
 
+void OptionReader::read(const char* key, std::vector<int>* value, double min, double max) {
+  YAML::Node v;
+  if (!fetch(key, &v)) return;
+  if (!v.IsSequence()) {
+    errors_->push_back(keyPath(key) + ": expected a list of integers [a, b, ...]");
+    return;
+  }
+  std::vector<int> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    try {
+      const long long x = v[i].as<long long>();
+      if (x < min || x > max) {
+        std::ostringstream s;
+        s << keyPath(key) << ": " << x << " is outside [" << min << ", " << max << "]";
+        errors_->push_back(s.str());
+        return;
+      }
+      out.push_back(static_cast<int>(x));
+    } catch (const YAML::Exception&) {
+      errors_->push_back(keyPath(key) + ": expected a list of integers [a, b, ...]");
+      return;
+    }
+  }
+  *value = out;
+}
+
 OptionReader OptionReader::child(const char* key) {
   used_.insert(key);
   YAML::Node v;

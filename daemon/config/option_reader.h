@@ -24,12 +24,14 @@ class OptionReader {
 
   bool present() const { return node_.IsDefined() && !node_.IsNull(); }
   // Reads `key` into *value if present (types: bool, int, double, std::string, Pose2 as
-  // [x, y, theta]). Numbers may be constrained to [min, max].
+  // [x, y, theta], std::vector<int> as [1, 2]). Numbers may be constrained to [min, max].
   void read(const char* key, bool* value);
   void read(const char* key, int* value, double min = -1e18, double max = 1e18);
   void read(const char* key, double* value, double min = -1e300, double max = 1e300);
   void read(const char* key, std::string* value);
   void read(const char* key, core::Pose2* value);
+  // A sequence of integers ([1, 2, 3]), each within [min, max].
+  void read(const char* key, std::vector<int>* value, double min = -1e18, double max = 1e18);
   void read(const char* key, std::int64_t* value, double min = -1e18, double max = 1e18);
   void read(const char* key, std::int16_t* value, double min = -32768, double max = 32767) {
     int v = *value;
@@ -82,6 +84,10 @@ class OptionPrinter {
       *out_ << YAML::Flow << YAML::BeginSeq << v->x_m << v->y_m << v->theta_rad << YAML::EndSeq;
     } else if constexpr (std::is_same_v<T, std::int16_t>) {
       *out_ << static_cast<int>(*v);
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      *out_ << YAML::Flow << YAML::BeginSeq;
+      for (int x : *v) *out_ << x;
+      *out_ << YAML::EndSeq;
     } else {
       *out_ << *v;
     }

@@ -162,6 +162,31 @@ TEST(DaemonConfigTest, PrintedConfigReadsBackToTheSameText) {
   EXPECT_EQ(back.persistence.snapshot_dir, "/var/snaps");
 }
 
+TEST(DaemonConfigTest, CoveragePolicyReadsTheTeamAndPrintsBack) {
+  DaemonConfig c;
+  EXPECT_EQ(c.motion.policy, MotionPolicy::kWander);  // the default changes nothing
+  const YAML::Node n = YAML::Load(
+      "robot_id: 2\nmap_file: m.yaml\n"
+      "motion: {policy: coverage, coverage: {team: [1, 2, 3], start_s: 30, robot_radius_m: 0.3,"
+      " epoch_interval_s: 8, goals_per_robot: 2}}\n");
+  ASSERT_TRUE(readDaemonConfig(n, "r.yaml", "", &c).isOk());
+  EXPECT_EQ(c.motion.policy, MotionPolicy::kCoverage);
+  EXPECT_EQ(c.motion.coverage.auction.team_ids, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(c.motion.coverage.auction.self_id, 2);
+  EXPECT_DOUBLE_EQ(c.motion.coverage_start_s, 30.0);
+  EXPECT_DOUBLE_EQ(c.motion.coverage.follower.robot_radius_m, 0.3);  // one footprint
+  EXPECT_GE(c.motion.coverage.planner.comfort_clearance_m,
+            0.3 + c.motion.coverage.planner.safety_margin_m);
+  EXPECT_DOUBLE_EQ(c.motion.coverage.auction.epoch_interval_s, 8.0);
+  EXPECT_EQ(c.motion.coverage.goals.goals_per_robot, 2);
+  const std::string text = printDaemonConfig(c);
+  EXPECT_NE(text.find("policy: coverage"), std::string::npos) << text;
+  EXPECT_NE(text.find("team: [1, 2, 3]"), std::string::npos) << text;
+  DaemonConfig back;
+  ASSERT_TRUE(readDaemonConfig(YAML::Load(text), "printed", "", &back).isOk()) << text;
+  EXPECT_EQ(printDaemonConfig(back), text);
+}
+
 TEST(DaemonConfigTest, ErrorsNameTheFileAndTheKey) {
   struct Case {
     const char* yaml;
@@ -176,6 +201,14 @@ TEST(DaemonConfigTest, ErrorsNameTheFileAndTheKey) {
       {"hal: {base: can}", "hal.base: unknown backend"},
       {"initial_pose: [1, 2]", "initial_pose: expected a pose"},
       {"max_map_cells: -1", "max_map_cells: -1 is outside"},
+      {"motion: {policy: explore}", "motion.policy: 'explore' is not a policy"},
+      {"motion: {policy: coverage, coverage: {team: [1, 2]}}",
+       "motion.coverage.team must list this robot's id (0)"},
+      {"motion: {coverage: {team: 3}}", "motion.coverage.team: expected a list of integers"},
+      {"motion: {coverage: {team: [0, 300]}}", "motion.coverage.team: 300 is outside"},
+      {"motion: {policy: coverage, coverage: {team: [0, 0]}}", "motion.coverage:"},
+      {"motion: {coverage: {goals_per_robot: 0}}", "motion.coverage.goals_per_robot: 0 is outside"},
+      {"motion: {coverage: {stride_m: 1}}", "motion.coverage.stride_m: unknown key"},
   };
   for (const Case& k : cases) {
     DaemonConfig c;
