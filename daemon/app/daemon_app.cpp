@@ -174,7 +174,9 @@ core::Status Daemon::startUp(const DaemonConfig& config, int* exit_code) {
     return configError("exchange: " + exchange.status().message());
   }
   exchange_ = std::make_unique<MapExchangeEndpoint>(std::move(*exchange));
-  auto transport = LcmTransport::create(lcm_.get(), exchange_->channels());
+  std::vector<std::string> channels = exchange_->channels();
+  for (const std::string& c : auctionChannels(config.motion, id)) channels.push_back(c);
+  auto transport = LcmTransport::create(lcm_.get(), channels);
   if (!transport.isOk()) return transport.status();
   transport_ = std::move(*transport);
 

@@ -5,4 +5,4 @@ deltamap_library(deltamap_daemon_rt_loop
   PUBLIC_DEPS deltamap_core_delta_mapper deltamap_core_motion deltamap_daemon_daemon_config
               deltamap_daemon_health deltamap_daemon_persistence deltamap_daemon_transport
               deltamap_daemon_exchange
-              deltamap_hal_lcm deltamap_hal_interfaces)
+              deltamap_core_coverage deltamap_hal_lcm deltamap_hal_interfaces)

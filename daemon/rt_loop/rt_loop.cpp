@@ -31,6 +31,16 @@ bool due(core::TimestampUs now_us, double period_s, core::TimestampUs* due_us) {
 
 }  // namespace
 
+std::vector<std::string> auctionChannels(const MotionConfig& motion, int robot_id) {
+  std::vector<std::string> channels;
+  if (motion.policy != MotionPolicy::kCoverage || !motion.enabled) return channels;
+  channels = {hal::kChannelAuction, hal::kChannelBid, hal::kChannelAward, hal::kChannelAwardAck};
+  for (int k : motion.coverage.auction.team_ids) {
+    if (k != robot_id) channels.push_back(hal::robotChannel(k, hal::kRobotGoal));
+  }
+  return channels;
+}
+
 struct RtLoop::Slots {
   int scans, scans_rejected, scans_without_odometry, lost_scans, stored_scans;
   int jobs_started, merges_accepted, merges_refused, peer_tiles_merged;
@@ -42,6 +52,11 @@ struct RtLoop::Slots {
   int snapshots_written, snapshots_failed, snapshots_busy;
   int loop_busy_us, cpu_permille, rss_kb, store_capacity, match_quality, busy_max_us;
   int job_verdict, job_scans, job_acceptance, job_age_ms, job_run_ms;
+  // policy coverage only (-1 otherwise: not in the status message).
+  int cov_scans = -1, cov_started = -1, cov_reached = -1, cov_covered = -1, cov_abandoned = -1,
+      cov_replans = -1, cov_held = -1, cov_max_idle_with_goals_ms = -1;
+  int auc_in = -1, auc_out = -1, auc_malformed = -1, auc_epochs = -1, auc_assigned = -1,
+      auc_won = -1, auc_bids = -1, auc_outbox_overflows = -1;
   // Exchange counter k (in forEachCounter order) goes to slot exchange[k], -1 when it did
   // not fit the message.
   int exchange[kMaxExchangeCounters];
@@ -54,9 +69,19 @@ core::Result<std::unique_ptr<RtLoop>> RtLoop::create(const RtLoopOptions& option
       parts.mapper == nullptr) {
     return core::invalidArgument("rt loop: laser, base, clock and mapper are required");
   }
-  if (auto s = options.loop.validate(); !s.isOk()) return s;
-  if (auto s = options.motion.validate(); !s.isOk()) return s;
-  std::unique_ptr<RtLoop> loop(new RtLoop(options, parts));
+  RtLoopOptions checked = options;
+  checked.motion.coverage.auction.self_id = options.robot_id;
+  if (auto s = checked.loop.validate(); !s.isOk()) return s;
+  if (auto s = checked.motion.validate(); !s.isOk()) return s;
+  std::unique_ptr<RtLoop> loop(new RtLoop(checked, parts));
+  if (checked.motion.policy == MotionPolicy::kCoverage && checked.motion.enabled) {
+    auto motion =
+        core::CoverageMotion::create(checked.motion.coverage, parts.mapper->map().geometry());
+    if (!motion.isOk()) {
+      return core::invalidArgument("motion.coverage: " + motion.status().message());
+    }
+    loop->coverage_ = std::move(*motion);
+  }
   if (auto s = loop->registerCounters(); !s.isOk()) return s;
   return loop;
 }
@@ -129,6 +154,31 @@ core::Status RtLoop::registerCounters() {
     auto slot = status_.add(e.name);
     if (!slot.isOk()) return slot.status();
     *e.slot = *slot;
+  }
+  if (coverage_ != nullptr) {
+    const Entry coverage_entries[] = {
+        {&s.cov_scans, "coverage.scans"},
+        {&s.cov_started, "coverage.goals_started"},
+        {&s.cov_reached, "coverage.goals_reached"},
+        {&s.cov_covered, "coverage.goals_covered"},
+        {&s.cov_abandoned, "coverage.goals_abandoned"},
+        {&s.cov_replans, "coverage.replans"},
+        {&s.cov_held, "coverage.goals_held"},
+        {&s.cov_max_idle_with_goals_ms, "coverage.max_idle_with_goals_ms"},
+        {&s.auc_in, "auction.messages_in"},
+        {&s.auc_out, "auction.messages_out"},
+        {&s.auc_malformed, "auction.malformed"},
+        {&s.auc_epochs, "auction.epochs_run"},
+        {&s.auc_assigned, "auction.goals_assigned"},
+        {&s.auc_won, "auction.goals_won"},
+        {&s.auc_bids, "auction.bids_sent"},
+        {&s.auc_outbox_overflows, "auction.outbox_overflows"},
+    };
+    for (const Entry& e : coverage_entries) {
+      auto slot = status_.add(e.name);
+      if (!slot.isOk()) return slot.status();
+      *e.slot = *slot;
+    }
   }
   if (parts_.exchange != nullptr) {
     struct Context {
@@ -265,13 +315,84 @@ void RtLoop::onLaserMissing(const core::Status& status, core::TimestampUs /*now_
   if (laser_fault_) parts_.base->stop();  // keep the base's watchdog fed with zeros
 }
 
+void RtLoop::coverageCommand(double* v, double* w) {
+  const core::TimestampUs now_us = parts_.clock->now();
+  if (first_scan_us_ < 0) first_scan_us_ = now_us;
+  if (!coverage_started_ &&
+      core::usToSeconds(now_us - first_scan_us_) >= options_.motion.coverage_start_s) {
+    coverage_->start(now_us);
+    coverage_started_ = true;
+    if (parts_.log) parts_.log->post("coverage started (auction, wavefront, path follower)");
+  }
+  const core::DeltaMapper& m = *parts_.mapper;
+  const bool trusted = m.estimate().state == core::TrackingState::kTracking;
+  const core::Pose2& T_robot_laser = m.options().tracker.T_robot_laser;
+  coverage_driving_ = false;
+  if (!coverage_started_) {
+    coverage_->filter(m.map(), *v, *w, m.estimate().T_map_robot, scan_, T_robot_laser, now_us, v,
+                      w);
+    return;
+  }
+  const core::MotionMode mode =
+      coverage_->onScan(m.map(), m.timeMap(), m.estimate().T_map_robot, trusted, scan_,
+                        T_robot_laser, now_us, *v, *w, v, w);
+  coverage_driving_ = mode == core::MotionMode::kCoverage;
+  if (coverage_driving_) ++counters_.coverage_scans;
+}
+
+bool RtLoop::onAuctionMessage(const InboundMessage& m, core::TimestampUs now_us) {
+  const hal::AuctionDecodeResult r =
+      hal::decodeAuctionMessage(m.data, m.size, -1, options_.robot_id, &auction_in_);
+  switch (r) {
+    case hal::AuctionDecodeResult::kNotAuction:
+      return false;
+    case hal::AuctionDecodeResult::kMalformed:
+      ++counters_.auction_malformed;
+      return true;
+    case hal::AuctionDecodeResult::kIgnored:
+      return true;  // our own echo, an operator's goal
+    case hal::AuctionDecodeResult::kOk:
+      break;
+  }
+  ++counters_.auction_in;
+  hal::deliverAuctionMessage(auction_in_, now_us, &coverage_->auction());
+  return true;
+}
+
+void RtLoop::flushAuction(core::TimestampUs now_us) {
+  core::AuctionAgent& a = coverage_->auction();
+  char channel[kChannelNameBytes];
+  for (int i = 0; i < a.outboxSize(); ++i) {
+    const core::AuctionMessage& m = a.outboxMessage(i);
+    const int n = hal::encodeAuctionMessage(m, options_.robot_id, now_us, &auction_seq_,
+                                            auction_buffer_, sizeof(auction_buffer_));
+    if (n <= 0) {
+      ++counters_.publish_refused;
+      continue;
+    }
+    publishBytes(hal::auctionChannel(m, channel, sizeof(channel)), auction_buffer_, n);
+    ++counters_.auction_out;
+  }
+  a.clearOutbox();
+}
+
 void RtLoop::commandBase() {
   if (!options_.motion.enabled || stopped_for_good_) return;
+  // Coverage keeps its auction and leases going while the base is held (lost goals are given
+  // back after lost_release_s); its command is dropped then.
+  auto holdCoverage = [this] {
+    if (coverage_ == nullptr) return;
+    double v = 0.0, w = 0.0;
+    coverageCommand(&v, &w);
+    coverage_driving_ = false;
+  };
   if (laser_fault_ || base_fault_) {
+    holdCoverage();
     ensureStopped("fault");
     return;
   }
   if (parts_.mapper->estimate().state != core::TrackingState::kTracking) {
+    holdCoverage();
     if (driving_) ++counters_.stops_lost;
     ensureStopped("tracking lost");
     return;
@@ -282,6 +403,7 @@ void RtLoop::commandBase() {
   // delivery delay is the reference.
   const std::int64_t age_us = parts_.clock->now() - scan_.stamp_us - min_delivery_us_;
   if (age_us > msToUs(options_.loop.max_scan_age_ms)) {
+    holdCoverage();
     ++counters_.stale_scans;
     ensureStopped("scan older than max_scan_age_ms (loop late)");
     return;
@@ -292,10 +414,15 @@ void RtLoop::commandBase() {
   // escape (wedged against something the laser cannot see) keeps the base escaping instead of
   // wandering back into it. Counted once per stall.
   if (stalled) policy_.onStall();
-  if (stalled && !was_stalled_) ++counters_.stalls;
+  if (stalled && !was_stalled_) {
+    ++counters_.stalls;
+    // The follower's plan did not foresee it: blocked (replan or give the goal up).
+    if (coverage_ != nullptr && coverage_driving_) coverage_->onStall(parts_.clock->now());
+  }
   was_stalled_ = stalled;
   double v = 0.0, w = 0.0;
   policy_.command(&v, &w);
+  if (coverage_ != nullptr) coverageCommand(&v, &w);  // the wander is the fall-back
   if (parts_.base->command(v, w).isOk()) {
     ++counters_.commands;
     driving_ = true;
@@ -392,11 +519,17 @@ void RtLoop::serviceExchange(core::TimestampUs now_us) {
   if (parts_.transport != nullptr) {
     for (int i = 0; i < options_.max_inbound_per_cycle && parts_.transport->pop(&inbound_); ++i) {
       ++counters_.inbound_messages;
+      if (coverage_ != nullptr && onAuctionMessage(inbound_, now_us)) continue;
       if (parts_.exchange != nullptr) {
         parts_.exchange->onMessage(inbound_.channel, inbound_.data, inbound_.size, now_us,
                                    parts_.mapper);
       }
     }
+  }
+  if (coverage_ != nullptr) {
+    // Timeouts also while no scan comes (a laser fault must not stall the team's auction).
+    if (coverage_started_) coverage_->auction().tick(now_us);
+    flushAuction(now_us);
   }
   if (parts_.exchange == nullptr) return;
   parts_.exchange->poll(parts_.mapper, now_us);
@@ -482,6 +615,27 @@ void RtLoop::publishStatus(core::TimestampUs now_us) {
   set(s.job_acceptance, static_cast<std::int64_t>(std::lround(1000.0 * last_job_.acceptance)));
   set(s.job_age_ms, last_job_.verdict == 0 ? 0 : (now_us - last_job_.finished_us) / 1000);
   set(s.job_run_ms, last_job_.run_us / 1000);
+  if (coverage_ != nullptr) {
+    const core::CoverageMotionStats& cs = coverage_->stats();
+    const core::AuctionCounters& ac = coverage_->auction().counters();
+    set(s.cov_scans, u(counters_.coverage_scans));
+    set(s.cov_started, u(cs.goals_started));
+    set(s.cov_reached, u(cs.goals_reached));
+    set(s.cov_covered, u(cs.goals_covered));
+    set(s.cov_abandoned, u(cs.goals_abandoned));
+    set(s.cov_replans, u(cs.replans));
+    set(s.cov_held, coverage_->auction().queueLength());
+    set(s.cov_max_idle_with_goals_ms,
+        static_cast<std::int64_t>(std::lround(cs.max_idle_with_goals_s * 1000.0)));
+    set(s.auc_in, u(counters_.auction_in));
+    set(s.auc_out, u(counters_.auction_out));
+    set(s.auc_malformed, u(counters_.auction_malformed));
+    set(s.auc_epochs, u(ac.epochs_run));
+    set(s.auc_assigned, u(ac.goals_assigned));
+    set(s.auc_won, u(ac.goals_won));
+    set(s.auc_bids, u(ac.bids_sent));
+    set(s.auc_outbox_overflows, u(coverage_->auction().outboxOverflows()));
+  }
   if (parts_.exchange != nullptr) {
     struct Context {
       RtLoop* loop;

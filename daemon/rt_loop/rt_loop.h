@@ -5,7 +5,9 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "core/coverage/coverage_motion.h"
 #include "core/delta_mapper/delta_mapper.h"
 #include "core/motion/wander_policy.h"
 #include "core/types/pose2.h"
@@ -21,6 +23,7 @@
 #include "hal/interfaces/clock.h"
 #include "hal/interfaces/laser_scanner.h"
 #include "hal/interfaces/mobile_base.h"
+#include "hal/lcm/auction_codec.h"
 
 namespace deltamap::daemon {
 
@@ -83,6 +86,11 @@ struct RtLoopCounters {
   std::uint64_t snapshots_busy = 0;
   std::int64_t busy_max_us = 0;  // longest processing of one scan (robot clock)
   std::int64_t busy_total_us = 0;
+  // motion.policy coverage
+  std::uint64_t coverage_scans = 0;     // scans whose command came from the path follower
+  std::uint64_t auction_in = 0;         // auction messages handed to the agent
+  std::uint64_t auction_out = 0;        // auction messages queued for the transport
+  std::uint64_t auction_malformed = 0;  // auction types that failed the checked decode
 };
 
 // The verdict of the most recent local Δ-mapping job (status "last_job.*").
@@ -103,8 +111,20 @@ struct LastJob {
 // smallest recent delivery delay (laser stamps and the loop's clock may differ by a constant).
 // Faults: no verified scan for laser_fault_after_ms of waiting, or a laser re-initialising (a
 // pulled cable), or no odometry for base_fault_after_ms: the base is stopped and the status says
-// MODE_FAULT until the device delivers again. Everything is reserved at construction; a cycle
-// allocates nothing.
+// MODE_FAULT until the device delivers again. Everything is reserved at construction; with
+// motion.policy wander a cycle allocates nothing.
+// motion.policy coverage: a core::CoverageMotion (time-map goals, the distributed auction,
+// wavefront, path follower) drives, with the wander's command as its fall-back; it starts
+// coverage_start_s after the first scan (before, the wander drives through the follower's safety
+// filter). Its auction messages travel over the transport (DELTAMAP_AUCTION / BID / AWARD /
+// AWARD_ACK, DELTAMAP_R<k>_GOAL: see auctionChannels()). Planning runs on the loop thread: a
+// new path or bid costs a wavefront over the map (10-26 ms on 700x700 cells) and goal
+// extraction allocates inside OpenCV, so with policy coverage the no-allocation guarantee does
+// NOT hold for the cycles that plan (the per-scan following itself allocates nothing).
+// The channels a robot with policy coverage subscribes (its team's auction traffic): the four
+// auction channels and DELTAMAP_R<k>_GOAL of every teammate k (not its own).
+std::vector<std::string> auctionChannels(const MotionConfig& motion, int robot_id);
+
 class RtLoop {
  public:
   // Reserves buffers and registers the status counters; fails on a bad counter set.
@@ -134,6 +154,8 @@ class RtLoop {
   // holds): the pair a snapshot stores.
   const core::Pose2& scanOdometryPose() const { return scan_odometry_pose_; }
   bool driving() const { return driving_; }
+  // policy coverage: the motion (null with policy wander).
+  const core::CoverageMotion* coverage() const { return coverage_.get(); }
   const StatusReporter& status() const { return status_; }
 
  private:
@@ -153,10 +175,21 @@ class RtLoop {
   void publishStatus(core::TimestampUs now_us);
   void maybeSnapshot(core::TimestampUs now_us);
   void publishBytes(const char* channel, const std::uint8_t* data, int size);
+  // policy coverage: the command for this scan (fall-back: the wander's v, w).
+  void coverageCommand(double* v, double* w);
+  bool onAuctionMessage(const InboundMessage& m, core::TimestampUs now_us);
+  void flushAuction(core::TimestampUs now_us);
 
   RtLoopOptions options_;
   RtLoopParts parts_;
   core::WanderPolicy policy_;
+  std::unique_ptr<core::CoverageMotion> coverage_;  // policy coverage only
+  bool coverage_started_ = false;
+  core::TimestampUs first_scan_us_ = -1;
+  bool coverage_driving_ = false;
+  core::AuctionMessage auction_in_;
+  hal::AuctionWireSeq auction_seq_;
+  std::uint8_t auction_buffer_[hal::kMaxAuctionMessageBytes];
   std::unique_ptr<core::LocalDeltaMappingJob> inline_job_;  // when no worker
   StatusReporter status_;
   RtLoopCounters counters_;

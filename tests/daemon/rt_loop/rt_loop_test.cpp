@@ -9,10 +9,12 @@
 #include <cstring>
 #include <memory>
 #include <mutex>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "daemon/rt_loop/map_exchange_endpoint.h"
+#include "hal/lcm/auction_codec.h"
 #include "hal/lcm/checked_decode.h"
 #include "tests/daemon/support/fake_world.h"
 #include "tests/daemon/support/temp_folder.h"
@@ -559,6 +561,210 @@ TEST(RtLoopTest, TwoRobotsExchangingTilesAllocateNothingOnTheLoopThread) {
       static_cast<unsigned long long>(xb->counters().tiles_received - received_before),
       static_cast<unsigned long long>(xb->counters().cells_changed),
       static_cast<long long>(allocations));
+}
+
+// The sender of a decoded auction message (the header's sender_id).
+int auctionSender(const core::AuctionMessage& m) {
+  switch (m.type) {
+    case core::AuctionMessageType::kCall:
+      return m.call.auctioneer_id;
+    case core::AuctionMessageType::kBid:
+      return m.bid.bidder_id;
+    case core::AuctionMessageType::kAward:
+      return m.award.auctioneer_id;
+    case core::AuctionMessageType::kAck:
+      return m.ack.sender_id;
+    case core::AuctionMessageType::kGoalStatus:
+      return m.status.robot_id;
+  }
+  return -1;
+}
+
+// Joins robots' memq LCM instances for the auction channels, as one multicast group would:
+// what robot k's loop publishes on its own instance is republished on every other robot's
+// instance (republished copies are recognised by their sender and not forwarded again).
+// Optionally drops a share of the messages (seeded), as a lossy network.
+class AuctionBridge {
+ public:
+  struct Port {
+    AuctionBridge* bridge;
+    int robot_id;
+    ::lcm::LCM* lcm;
+  };
+  AuctionBridge(double drop_share, std::uint32_t seed) : drop_share_(drop_share), rng_(seed) {}
+  void add(int robot_id, ::lcm::LCM* lcm) {
+    ports_.push_back(std::make_unique<Port>(Port{this, robot_id, lcm}));
+    lcm_subscribe(lcm->getUnderlyingLCM(), "DELTAMAP_(AUCTION|BID|AWARD|AWARD_ACK|R[0-9]+_GOAL)",
+                  &AuctionBridge::onMessage, ports_.back().get());
+  }
+  std::uint64_t forwarded() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return forwarded_;
+  }
+  std::uint64_t dropped() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return dropped_;
+  }
+
+ private:
+  static void onMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+    auto* port = static_cast<Port*>(user);
+    core::AuctionMessage m;
+    const auto r = hal::decodeAuctionMessage(static_cast<const std::uint8_t*>(rbuf->data),
+                                             rbuf->data_size, -1, -1, &m);
+    if (r != hal::AuctionDecodeResult::kOk || auctionSender(m) != port->robot_id) return;
+    port->bridge->forward(*port, channel, rbuf);
+  }
+  void forward(const Port& from, const char* channel, const lcm_recv_buf_t* rbuf) {
+    for (const auto& to : ports_) {
+      if (to.get() == &from) continue;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < drop_share_) {
+          ++dropped_;
+          continue;
+        }
+        ++forwarded_;
+      }
+      to->lcm->publish(channel, rbuf->data, rbuf->data_size);
+    }
+  }
+
+  double drop_share_;
+  std::mutex mutex_;
+  std::mt19937 rng_;
+  std::uint64_t forwarded_ = 0, dropped_ = 0;
+  std::vector<std::unique_ptr<Port>> ports_;
+};
+
+// Three robots with motion.policy coverage in the hall, each loop with its own LCM (memq) and
+// transport, joined on the auction channels: the auctioneer's role rotates, every robot wins
+// goals and drives to them with the path follower, and no goal is held by two robots for long.
+// With `drop_share` of the auction messages lost the same holds, only slower.
+void runCoverageTeam(double drop_share, std::uint32_t seed) {
+  const int ids[3] = {1, 2, 3};
+  const core::Pose2 starts[3] = {{10.0, 10.0, 0.0}, {4.0, 8.0, 0.0}, {16.0, 8.0, M_PI}};
+  AuctionBridge bridge(drop_share, seed);
+  std::vector<std::unique_ptr<LoopRig>> rigs;
+  for (int k = 0; k < 3; ++k) {
+    FakeWorldOptions wo;
+    wo.start = starts[k];
+    wo.seed = seed + static_cast<std::uint32_t>(k);
+    auto rig = std::make_unique<LoopRig>(wo);
+    rig->options_.robot_id = ids[k];
+    MotionConfig& m = rig->options_.motion;
+    m.policy = MotionPolicy::kCoverage;
+    m.coverage_start_s = 2.0;
+    m.coverage.auction.team_ids = {1, 2, 3};
+    // The loops run in lockstep on this thread while the LCM threads deliver: windows of a few
+    // cycles of robot time so delivery in real time never decides the outcome.
+    m.coverage.auction.bid_timeout_ms = 500;
+    m.coverage.auction.ack_timeout_ms = 400;
+    m.coverage.goals.min_goal_separation_m = 4.0;
+    rig->lcm_ = std::make_unique<::lcm::LCM>("memq://");
+    bridge.add(ids[k], rig->lcm_.get());
+    const std::vector<std::string> channels = auctionChannels(m, ids[k]);
+    ASSERT_EQ(channels.size(), 6u);  // four auction channels, the two teammates' goals
+    auto transport = LcmTransport::create(rig->lcm_.get(), channels);
+    ASSERT_TRUE(transport.isOk()) << transport.status().toString();
+    rig->transport_ = std::move(*transport);
+    rig->build();
+    ASSERT_NE(rig->loop_, nullptr);
+    ASSERT_NE(rig->loop_->coverage(), nullptr);
+    rigs.push_back(std::move(rig));
+  }
+  // 120 s of robot time. Per cycle: who holds which goal ((owner, id) and place).
+  const int cycles = 1200;
+  int all_three_distinct = 0;  // cycles in which all three held goals, pairwise distinct
+  int duplicate_streak = 0, longest_duplicate = 0;
+  for (int c = 0; c < cycles; ++c) {
+    for (auto& r : rigs) r->cycles(1);
+    usleep(500);  // let the LCM threads deliver
+    const core::HeldGoal* held[3];
+    int holding = 0;
+    for (int k = 0; k < 3; ++k) {
+      held[k] = rigs[k]->loop_->coverage()->auction().activeGoal();
+      if (held[k] != nullptr) ++holding;
+    }
+    bool duplicate = false;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a + 1; b < 3; ++b) {
+        if (held[a] == nullptr || held[b] == nullptr) continue;
+        const bool same =
+            (held[a]->owner_id == held[b]->owner_id && held[a]->goal_id == held[b]->goal_id) ||
+            std::hypot(held[a]->x_m - held[b]->x_m, held[a]->y_m - held[b]->y_m) < 0.5;
+        duplicate = duplicate || same;
+      }
+    }
+    if (holding == 3 && !duplicate) ++all_three_distinct;
+    duplicate_streak = duplicate ? duplicate_streak + 1 : 0;
+    longest_duplicate = std::max(longest_duplicate, duplicate_streak);
+  }
+  for (auto& r : rigs) r->transport_->stop();
+  std::uint64_t epochs = 0;
+  for (int k = 0; k < 3; ++k) {
+    const RtLoop& loop = *rigs[k]->loop_;
+    const core::AuctionCounters& ac = loop.coverage()->auction().counters();
+    const core::CoverageMotionStats& cs = loop.coverage()->stats();
+    SCOPED_TRACE("robot " + std::to_string(ids[k]));
+    EXPECT_GT(loop.counters().auction_in, 0u);
+    EXPECT_GT(loop.counters().auction_out, 0u);
+    EXPECT_EQ(loop.counters().auction_malformed, 0u);
+    EXPECT_GE(ac.goals_won, 1u);
+    EXPECT_GE(cs.goals_started, 1u);
+    EXPECT_GT(loop.counters().coverage_scans, 0u);  // the path follower drove
+    EXPECT_GT(loop.counters().commands, 600u);      // half the run at least (tracking may drop)
+    // The status message carries the coverage and auction counters (as of its last second).
+    const StatusReporter& st = loop.status();
+    std::int64_t status_in = -1, status_won = -1;
+    for (int i = 0; i < st.count(); ++i) {
+      if (st.name(i) == "auction.messages_in") status_in = st.value(i);
+      if (st.name(i) == "auction.goals_won") status_won = st.value(i);
+    }
+    EXPECT_GT(status_in, 0);
+    EXPECT_GE(status_won, 1);
+    epochs += ac.epochs_run;
+    std::printf(
+        "loss %.0f %%: robot %d: %llu auction messages in, %llu out, %llu epochs run, %llu goals "
+        "won, %llu started, %llu reached, %llu covered on approach, %llu abandoned, %llu scans "
+        "driven by the follower; "
+        "stalls %llu, stale %llu, lost stops %llu, refused %llu, faults %llu/%llu, mode %d\n",
+        100.0 * drop_share, ids[k], static_cast<unsigned long long>(loop.counters().auction_in),
+        static_cast<unsigned long long>(loop.counters().auction_out),
+        static_cast<unsigned long long>(ac.epochs_run),
+        static_cast<unsigned long long>(ac.goals_won),
+        static_cast<unsigned long long>(cs.goals_started),
+        static_cast<unsigned long long>(cs.goals_reached),
+        static_cast<unsigned long long>(cs.goals_covered),
+        static_cast<unsigned long long>(cs.goals_abandoned),
+        static_cast<unsigned long long>(loop.counters().coverage_scans),
+        static_cast<unsigned long long>(loop.counters().stalls),
+        static_cast<unsigned long long>(loop.counters().stale_scans),
+        static_cast<unsigned long long>(loop.counters().stops_lost),
+        static_cast<unsigned long long>(loop.counters().publish_refused),
+        static_cast<unsigned long long>(loop.counters().laser_faults),
+        static_cast<unsigned long long>(loop.counters().base_faults), loop.mode());
+  }
+  // The rotation: more than one robot ran an epoch in 120 s (interval 10 s).
+  int auctioneers = 0;
+  for (auto& r : rigs) auctioneers += r->loop_->coverage()->auction().counters().epochs_run > 0;
+  EXPECT_GE(auctioneers, 2);
+  EXPECT_GE(epochs, 3u);
+  EXPECT_GT(all_three_distinct, 0);
+  // Never the same goal at two robots for longer than a lease (7 s = 70 cycles).
+  EXPECT_LE(longest_duplicate, 70);
+  std::printf(
+      "loss %.0f %%: %d of %d cycles with all three robots holding distinct goals; longest "
+      "duplicate holding %d cycles; bridge forwarded %llu, dropped %llu\n",
+      100.0 * drop_share, all_three_distinct, cycles, longest_duplicate,
+      static_cast<unsigned long long>(bridge.forwarded()),
+      static_cast<unsigned long long>(bridge.dropped()));
+}
+
+TEST(RtLoopTest, ThreeCoverageRobotsShareGoalsByAuctionOverLcm) { runCoverageTeam(0.0, 11); }
+
+TEST(RtLoopTest, ThreeCoverageRobotsShareGoalsWith30PercentOfAuctionMessagesLost) {
+  runCoverageTeam(0.3, 12);
 }
 
 TEST(SupervisorTest, StopsTheBaseWhenALoopCycleMissesItsDeadline) {
