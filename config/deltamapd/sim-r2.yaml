@@ -20,6 +20,13 @@ mapping:
 motion:
   seed: 2
   scan_period_s: 0.1                  # the scenario's 10 Hz laser
+  # The paper's coverage (time-map goals shared out by the auction, wavefront paths, the path
+  # follower; the wander as fall-back): uncomment on every robot of the team, with the same team.
+  # policy: coverage
+  # coverage:
+  #   team: [1, 2, 3]                   # every robot id of the team (the auctioneer rotation)
+  #   start_s: 60                       # wander first (the paper's rovers), then cover
+  #   robot_radius_m: 0.25
 persistence:
   snapshot_dir: ../../demo-out/r2/snapshots
   snapshot_period_s: 60
