@@ -224,8 +224,14 @@ TEST(SnapshotFuzzReplayTest, SeedsMutationsAndRandomBytesRunClean) {
 TEST(DaemonConfigFuzzReplayTest, SeedsMutationsAndRandomTextRunClean) {
   daemon::DaemonConfig config;
   config.map_file = "map.yaml";
-  const std::vector<Bytes> seeds =
-      seedsOf("app_config_fuzz", {toBytes(daemon::printDaemonConfig(config))});
+  daemon::DaemonConfig coverage = config;  // motion.policy coverage with a three-robot team
+  coverage.robot_id = 2;
+  coverage.exchange.robot_id = 2;
+  coverage.motion.policy = daemon::MotionPolicy::kCoverage;
+  coverage.motion.coverage.auction.team_ids = {1, 2, 3};
+  const std::vector<Bytes> seeds = seedsOf(
+      "app_config_fuzz",
+      {toBytes(daemon::printDaemonConfig(config)), toBytes(daemon::printDaemonConfig(coverage))});
   EXPECT_GT(replay(seeds, 300, 200, 200, true, 29, daemon::fuzzDaemonConfig), 1000);
 }
 
