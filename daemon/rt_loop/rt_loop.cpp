@@ -53,10 +53,8 @@ struct RtLoop::Slots {
   int loop_busy_us, cpu_permille, rss_kb, store_capacity, match_quality, busy_max_us;
   int job_verdict, job_scans, job_acceptance, job_age_ms, job_run_ms;
   // policy coverage only (-1 otherwise: not in the status message).
-  int cov_scans = -1, cov_started = -1, cov_reached = -1, cov_covered = -1, cov_abandoned = -1,
-      cov_replans = -1, cov_held = -1, cov_max_idle_with_goals_ms = -1;
-  int auc_in = -1, auc_out = -1, auc_malformed = -1, auc_epochs = -1, auc_assigned = -1,
-      auc_won = -1, auc_bids = -1, auc_outbox_overflows = -1;
+  int cov_started = -1, cov_reached = -1, cov_abandoned = -1, cov_held = -1, auc_in = -1,
+      auc_won = -1;
   // Exchange counter k (in forEachCounter order) goes to slot exchange[k], -1 when it did
   // not fit the message.
   int exchange[kMaxExchangeCounters];
@@ -156,23 +154,16 @@ core::Status RtLoop::registerCounters() {
     *e.slot = *slot;
   }
   if (coverage_ != nullptr) {
+    // robot_status_t holds 64 counters and the loop's 41 plus the exchange's 23 fill it: these
+    // six push the exchange's last six (dispatch_bytes ... tiles_received) out of the status
+    // (logged at start-up). The rest of the figures: RtLoop::coverage()->stats(), counters().
     const Entry coverage_entries[] = {
-        {&s.cov_scans, "coverage.scans"},
         {&s.cov_started, "coverage.goals_started"},
-        {&s.cov_reached, "coverage.goals_reached"},
-        {&s.cov_covered, "coverage.goals_covered"},
+        {&s.cov_reached, "coverage.goals_done"},
         {&s.cov_abandoned, "coverage.goals_abandoned"},
-        {&s.cov_replans, "coverage.replans"},
         {&s.cov_held, "coverage.goals_held"},
-        {&s.cov_max_idle_with_goals_ms, "coverage.max_idle_with_goals_ms"},
         {&s.auc_in, "auction.messages_in"},
-        {&s.auc_out, "auction.messages_out"},
-        {&s.auc_malformed, "auction.malformed"},
-        {&s.auc_epochs, "auction.epochs_run"},
-        {&s.auc_assigned, "auction.goals_assigned"},
         {&s.auc_won, "auction.goals_won"},
-        {&s.auc_bids, "auction.bids_sent"},
-        {&s.auc_outbox_overflows, "auction.outbox_overflows"},
     };
     for (const Entry& e : coverage_entries) {
       auto slot = status_.add(e.name);
@@ -618,23 +609,12 @@ void RtLoop::publishStatus(core::TimestampUs now_us) {
   if (coverage_ != nullptr) {
     const core::CoverageMotionStats& cs = coverage_->stats();
     const core::AuctionCounters& ac = coverage_->auction().counters();
-    set(s.cov_scans, u(counters_.coverage_scans));
     set(s.cov_started, u(cs.goals_started));
-    set(s.cov_reached, u(cs.goals_reached));
-    set(s.cov_covered, u(cs.goals_covered));
+    set(s.cov_reached, u(cs.goals_reached + cs.goals_covered));
     set(s.cov_abandoned, u(cs.goals_abandoned));
-    set(s.cov_replans, u(cs.replans));
     set(s.cov_held, coverage_->auction().queueLength());
-    set(s.cov_max_idle_with_goals_ms,
-        static_cast<std::int64_t>(std::lround(cs.max_idle_with_goals_s * 1000.0)));
     set(s.auc_in, u(counters_.auction_in));
-    set(s.auc_out, u(counters_.auction_out));
-    set(s.auc_malformed, u(counters_.auction_malformed));
-    set(s.auc_epochs, u(ac.epochs_run));
-    set(s.auc_assigned, u(ac.goals_assigned));
     set(s.auc_won, u(ac.goals_won));
-    set(s.auc_bids, u(ac.bids_sent));
-    set(s.auc_outbox_overflows, u(coverage_->auction().outboxOverflows()));
   }
   if (parts_.exchange != nullptr) {
     struct Context {
