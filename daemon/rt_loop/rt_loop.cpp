@@ -609,6 +609,23 @@ void RtLoop::publishStatus(core::TimestampUs now_us) {
   if (coverage_ != nullptr) {
     const core::CoverageMotionStats& cs = coverage_->stats();
     const core::AuctionCounters& ac = coverage_->auction().counters();
+    if (parts_.log != nullptr && due(now_us, 30.0, &coverage_log_due_us_)) {
+      parts_.log->post(
+          "coverage: %s, holding %d, driving %llu scans; auction: epochs run %llu, goals "
+          "announced %llu, bids sent %llu, won %llu, ignored %llu, in %llu, out %llu; paths %llu, "
+          "abandoned %llu",
+          coverage_started_ ? "on" : "not started", coverage_->auction().queueLength(),
+          static_cast<unsigned long long>(counters_.coverage_scans),
+          static_cast<unsigned long long>(ac.epochs_run),
+          static_cast<unsigned long long>(ac.goals_announced),
+          static_cast<unsigned long long>(ac.bids_sent),
+          static_cast<unsigned long long>(ac.goals_won),
+          static_cast<unsigned long long>(ac.messages_ignored),
+          static_cast<unsigned long long>(counters_.auction_in),
+          static_cast<unsigned long long>(counters_.auction_out),
+          static_cast<unsigned long long>(cs.paths_planned),
+          static_cast<unsigned long long>(cs.goals_abandoned));
+    }
     set(s.cov_started, u(cs.goals_started));
     set(s.cov_reached, u(cs.goals_reached + cs.goals_covered));
     set(s.cov_abandoned, u(cs.goals_abandoned));

@@ -186,6 +186,7 @@ class RtLoop {
   std::unique_ptr<core::CoverageMotion> coverage_;  // policy coverage only
   bool coverage_started_ = false;
   core::TimestampUs first_scan_us_ = -1;
+  core::TimestampUs coverage_log_due_us_ = -1;  // a summary line every 30 s
   bool coverage_driving_ = false;
   core::AuctionMessage auction_in_;
   hal::AuctionWireSeq auction_seq_;
