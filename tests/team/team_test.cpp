@@ -15,16 +15,24 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <mutex>
+#include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "deltamap/auction_call_t.hpp"
+#include "deltamap/award_t.hpp"
+#include "deltamap/goal_t.hpp"
 #include "deltamap/header_t.hpp"
 #include "deltamap/map_tiles_t.hpp"
 #include "deltamap/robot_status_t.hpp"
 #include "deltamap/tile_digest_t.hpp"
 #include "deltamap/tile_request_t.hpp"
 #include "hal/lcm/channels.h"
+#include "hal/lcm/checked_decode.h"
 #include "hal/lcm/tile_batch.h"
 #include "hal/lcm/tile_codec.h"
 #include "tests/team/netns_team.h"
@@ -502,6 +510,270 @@ std::vector<CommandRow> commandRows(const std::string& csv_path) {
 // LMS200 and P2OS emulators (real time). Its laser cable is pulled (the pty closes) for 15 s:
 // the daemon reports the fault, stops the base and keeps it stopped, and when the laser is back
 // (a new device behind the same link, as after power-up) it re-initialises it and drives again.
+// two_rooms.yaml with a 2 m door in the wall between the rooms (y 5..7 m), so every robot can
+// reach every room (the coverage test: goals anywhere, bids from everyone).
+std::string doorScenario(const std::string& path, const std::string& dir) {
+  YAML::Node root = YAML::LoadFile(path);
+  YAML::Node walls(YAML::NodeType::Sequence);
+  YAML::Node lower, upper;
+  lower["from"] = std::vector<double>{12.0, 0.0};
+  lower["to"] = std::vector<double>{12.0, 5.0};
+  lower["thickness_m"] = 0.3;
+  upper["from"] = std::vector<double>{12.0, 7.0};
+  upper["to"] = std::vector<double>{12.0, 12.0};
+  upper["thickness_m"] = 0.3;
+  walls.push_back(lower);
+  walls.push_back(upper);
+  root["scenario"]["layout"]["walls"] = walls;
+  const std::string out = dir + "/two_rooms_door.yaml";
+  std::ofstream(out) << root;
+  return out;
+}
+
+// The auction as heard in the hub (no loss there): calls, awards and every robot's goal_t
+// leases, stamped with the sender's clock (the team's simulated time).
+class AuctionWatch {
+ public:
+  struct Call {
+    int auctioneer, goal_id;
+    double t_s;
+  };
+  struct Award {
+    int auctioneer, goal_id, winner;
+    double t_s;
+  };
+  struct Lease {
+    int owner = 0, goal_id = 0, state = 0;
+    double x_m = 0.0, y_m = 0.0, t_s = 0.0;
+  };
+  AuctionWatch() : lcm_(kLcmUrl) {
+    lcm_.subscribe("DELTAMAP_AUCTION", &AuctionWatch::onCall, this);
+    lcm_.subscribe("DELTAMAP_AWARD", &AuctionWatch::onAward, this);
+    lcm_.subscribe("DELTAMAP_R[0-9]+_GOAL", &AuctionWatch::onGoal, this);
+    thread_ = std::thread([this] {
+      while (!stop_.load()) lcm_.handleTimeout(50);
+    });
+  }
+  ~AuctionWatch() {
+    stop_.store(true);
+    thread_.join();
+  }
+  bool good() { return lcm_.good(); }
+  template <typename F>
+  auto locked(F&& f) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return f(*this);
+  }
+  // Goals robot r holds at t_s: its newest goal_t per goal says assigned or active and was heard
+  // within lease_s (what every teammate's lease table keeps).
+  std::vector<Lease> heldBy(int r, double t_s, double lease_s) const {
+    std::vector<Lease> held;
+    auto it = leases_.find(r);
+    if (it == leases_.end()) return held;
+    for (const auto& [key, l] : it->second) {
+      if (l.t_s <= t_s && t_s - l.t_s <= lease_s && l.state <= deltamap::goal_t::STATE_ACTIVE) {
+        held.push_back(l);
+      }
+    }
+    return held;
+  }
+  double newestS() const { return newest_s_; }
+  std::vector<Call> calls;
+  std::vector<Award> awards;
+  std::map<int, std::map<std::pair<int, int>, Lease>> leases_;  // robot -> (owner, goal)
+  std::map<int, std::vector<std::pair<double, std::pair<int, int>>>> firstHeld;  // per robot
+
+ private:
+  template <typename T>
+  static bool decode(const ::lcm::ReceiveBuffer* rbuf, T* out) {
+    return hal::checkedDecode(rbuf->data, rbuf->data_size, out).isOk();
+  }
+  void onCall(const ::lcm::ReceiveBuffer* rbuf, const std::string&) {
+    deltamap::auction_call_t m;
+    if (!decode(rbuf, &m)) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double t = m.header.stamp_us * 1e-6;
+    newest_s_ = std::max(newest_s_, t);
+    calls.push_back({m.header.sender_id, m.goal_id, t});
+  }
+  void onAward(const ::lcm::ReceiveBuffer* rbuf, const std::string&) {
+    deltamap::award_t m;
+    if (!decode(rbuf, &m)) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double t = m.header.stamp_us * 1e-6;
+    newest_s_ = std::max(newest_s_, t);
+    awards.push_back({m.header.sender_id, m.goal_id, m.winner_id, t});
+  }
+  void onGoal(const ::lcm::ReceiveBuffer* rbuf, const std::string&) {
+    deltamap::goal_t m;
+    if (!decode(rbuf, &m) || m.source != deltamap::goal_t::SOURCE_AUCTION) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double t = m.header.stamp_us * 1e-6;
+    newest_s_ = std::max(newest_s_, t);
+    auto& mine = leases_[m.robot_id];
+    const auto key = std::make_pair(m.owner_id, m.goal_id);
+    if (mine.count(key) == 0) firstHeld[m.robot_id].push_back({t, key});
+    Lease& l = mine[key];
+    if (t >= l.t_s) l = {m.owner_id, m.goal_id, m.state, m.x_m, m.y_m, t};
+  }
+
+  ::lcm::LCM lcm_;
+  std::mutex mutex_;
+  std::atomic<bool> stop_{false};
+  double newest_s_ = 0.0;
+  std::thread thread_;
+};
+
+// Three deltamapd with motion.policy coverage over real multicast, 30 % of the team's datagrams
+// dropped at every robot's receiver; r2 is SIGKILLed while it runs an epoch as the auctioneer.
+// The auction goes on without it: the next auctioneers' goals are awarded to live robots (never
+// to r2 once its last awards' re-sends are over), both live robots take new goals, and no goal
+// is held by two robots for longer than a lease.
+TEST(TeamTest, CoverageAuctionSurvives30PercentLossAndAKilledAuctioneer) {
+  DELTAMAP_REQUIRE_NETNS("TeamTest.CoverageAuctionSurvives30PercentLossAndAKilledAuctioneer");
+  const TestDir test_dir("team_coverage");
+  const std::string& dir = test_dir.path;
+  constexpr double kLeaseS = 7.0;        // core::AuctionOptions::lease_s (default)
+  constexpr double kAfterKillS = 100.0;  // simulated seconds watched after the kill
+  constexpr double kTakeBoundS = 30.0;   // a goal called after the kill is held within this
+  constexpr double kHoldBoundS = 10.0;   // an awarded goal is held by a live robot within this
+  TeamRunOptions options;
+  options.scenario_path = doorScenario(kTwoRooms, dir);
+  options.daemon_config = kDaemonConfig;
+  options.speed = 2.0;
+  options.daemon_sets = {"motion.policy=coverage", "motion.coverage.team=[1, 2, 3]",
+                         "motion.coverage.start_s=5"};
+  auto started = TeamRun::start(options, dir);
+  ASSERT_TRUE(started.isOk()) << started.status().toString();
+  TeamRun& run = **started;
+  // After the team's bridge exists: the watch joins the multicast group on it (a socket opened
+  // before joins it on lo, where the robots' datagrams never arrive).
+  auto watch_ptr = std::make_unique<AuctionWatch>();
+  AuctionWatch& watch = *watch_ptr;
+  ASSERT_TRUE(watch.good());
+  for (int k = 0; k < run.robots(); ++k) ASSERT_TRUE(run.netns().setLoss(k, 30).isOk());
+  ASSERT_TRUE(run.waitUntil([&](tools::TeamMonitor& m) { return teamReady(m, 3); }, kStartTimeoutS))
+      << "the team never got ready\n"
+      << run.logs();
+  // Every robot has held a goal, then r2 calls an epoch: kill it in the middle of it.
+  double kill_s = -1.0;
+  ASSERT_TRUE(run.waitUntil(
+      [&](tools::TeamMonitor&) {
+        return watch.locked([&](AuctionWatch& w) {
+          for (int r = 1; r <= 3; ++r) {
+            if (w.firstHeld[r].empty()) return false;
+          }
+          for (const auto& c : w.calls) {
+            if (c.auctioneer == 2 && c.t_s > w.firstHeld[2].front().first) {
+              kill_s = c.t_s;
+              return true;
+            }
+          }
+          return false;
+        });
+      },
+      kReachTimeoutS, 5))
+      << "never every robot holding a goal and then r2 auctioneering\n"
+      << run.logs();
+  ASSERT_TRUE(run.killDaemon(1, SIGKILL));
+  // Watch: goals held by the live robots, duplicates among them (held by two at once).
+  double dup_since = -1.0, longest_dup = 0.0, now_s = kill_s;
+  const bool watched = run.waitUntil(
+      [&](tools::TeamMonitor&) {
+        return watch.locked([&](AuctionWatch& w) {
+          now_s = w.newestS();
+          std::vector<AuctionWatch::Lease> a = w.heldBy(1, now_s, kLeaseS);
+          std::vector<AuctionWatch::Lease> b = w.heldBy(3, now_s, kLeaseS);
+          bool dup = false;
+          for (const auto& x : a) {
+            for (const auto& y : b) {
+              dup = dup || (x.owner == y.owner && x.goal_id == y.goal_id) ||
+                    std::hypot(x.x_m - y.x_m, x.y_m - y.y_m) < 1.0;
+            }
+          }
+          if (dup && dup_since < 0) dup_since = now_s;
+          if (!dup) dup_since = -1.0;
+          if (dup) longest_dup = std::max(longest_dup, now_s - dup_since);
+          return now_s >= kill_s + kAfterKillS;
+        });
+      },
+      kReachTimeoutS, 50);
+  ASSERT_TRUE(watched) << "the team's time stopped after the kill\n" << run.logs();
+  watch.locked([&](AuctionWatch& w) {
+    int calls_after = 0, taken = 0, awards_to_dead = 0;
+    std::map<int, int> auctioneers_after;
+    std::set<std::pair<int, int>> seen;
+    for (const auto& c : w.calls) {
+      if (c.t_s <= kill_s + 1.0 || c.t_s > kill_s + kAfterKillS - kTakeBoundS) continue;
+      if (!seen.insert({c.auctioneer, c.goal_id}).second) continue;  // re-announcements
+      ++calls_after;
+      ++auctioneers_after[c.auctioneer];
+      bool held = false;
+      for (int r : {1, 3}) {
+        for (const auto& [t, key] : w.firstHeld[r]) {
+          held = held || (key == std::make_pair(c.auctioneer, c.goal_id) && t >= c.t_s &&
+                          t <= c.t_s + kTakeBoundS);
+        }
+      }
+      taken += held;
+    }
+    // r2's awards are re-sent for at most max_award_attempts * ack_timeout (1.2 s) after death.
+    for (const auto& a : w.awards) awards_to_dead += a.winner == 2 && a.t_s > kill_s + 3.0;
+    // Every goal awarded after the kill is held by a live robot (its goal_t lease, which the
+    // winner publishes on accepting and renews every 2 s) within kHoldBoundS of the award.
+    int awarded = 0, awarded_held = 0;
+    std::set<std::pair<int, int>> awarded_seen;
+    for (const auto& a : w.awards) {
+      if (a.t_s <= kill_s + 1.0 || a.t_s > kill_s + kAfterKillS - kTakeBoundS) continue;
+      if (!awarded_seen.insert({a.auctioneer, a.goal_id}).second) continue;
+      ++awarded;
+      bool held = false;
+      for (int r : {1, 3}) {
+        for (const auto& [key, l] : w.leases_[r]) {
+          (void)l;
+          if (key != std::make_pair(a.auctioneer, a.goal_id)) continue;
+          for (const auto& [t, k2] : w.firstHeld[r]) {
+            held = held || (k2 == key && t <= a.t_s + kHoldBoundS);
+          }
+        }
+      }
+      awarded_held += held;
+    }
+    int new_goals[4] = {0, 0, 0, 0};
+    for (int r : {1, 3}) {
+      for (const auto& [t, key] : w.firstHeld[r]) new_goals[r] += t > kill_s + 1.0;
+    }
+    std::printf(
+        "[ figure ] coverage, 30 %% loss, r2 killed at %.1f s (mid-epoch as auctioneer): in the "
+        "next %.0f s, %d goals called (by r1: %d, r3: %d), %d held by a live robot within %.0f s; "
+        "new goals r1 %d, r3 %d; awards to r2 after its death %d; longest goal held by two "
+        "robots %.1f s; %d goals awarded, %d of them held by a live robot within %.0f s\n",
+        kill_s, kAfterKillS, calls_after, auctioneers_after[1], auctioneers_after[3], taken,
+        kTakeBoundS, new_goals[1], new_goals[3], awards_to_dead, longest_dup, awarded, awarded_held,
+        kHoldBoundS);
+    EXPECT_EQ(auctioneers_after[2], 0);
+    EXPECT_GE(auctioneers_after[1], 1);  // the rotation passes r2's turn by
+    EXPECT_GE(auctioneers_after[3], 1);
+    EXPECT_GE(calls_after, 2);
+    // A called goal nobody bids for (every queue full, no path) stays open: calls are a figure;
+    // awards are the bound.
+    EXPECT_GE(awarded, 2);
+    EXPECT_EQ(awarded_held, awarded);
+    EXPECT_GE(new_goals[1], 1);
+    EXPECT_GE(new_goals[3], 1);
+    EXPECT_EQ(awards_to_dead, 0);
+    EXPECT_LE(longest_dup, kLeaseS + 3.0);
+  });
+  for (int k : {0, 2}) {
+    auto c = run.netns().lossCounters(k);
+    ASSERT_TRUE(c.isOk());
+    EXPECT_GT(c->dropped, 0u);
+  }
+  watch_ptr.reset();
+  std::string why;
+  EXPECT_TRUE(run.stopAll(&why)) << why << "\n" << run.logs();
+}
+
 TEST(TeamTest, APulledLaserCableStopsTheBaseUntilTheLaserIsBack) {
   DELTAMAP_REQUIRE_NETNS("TeamTest.APulledLaserCableStopsTheBaseUntilTheLaserIsBack");
   const TestDir test_dir("team_laser_cable");
