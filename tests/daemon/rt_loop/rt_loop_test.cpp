@@ -581,9 +581,11 @@ int auctionSender(const core::AuctionMessage& m) {
 }
 
 // Joins robots' memq LCM instances for the auction channels, as one multicast group would:
-// what robot k's loop publishes on its own instance is republished on every other robot's
-// instance (republished copies are recognised by their sender and not forwarded again).
-// Optionally drops a share of the messages (seeded), as a lossy network.
+// what robot k's loop publishes on its own instance is copied (on that instance's LCM thread)
+// into a queue, and pump() republishes it on every other robot's instance from the test's
+// thread (republished copies are recognised by their sender and not queued again). Optionally
+// drops a share of the copies (seeded), as a lossy network. Add every instance before any
+// transport starts handling.
 class AuctionBridge {
  public:
   struct Port {
@@ -597,44 +599,51 @@ class AuctionBridge {
     lcm_subscribe(lcm->getUnderlyingLCM(), "DELTAMAP_(AUCTION|BID|AWARD|AWARD_ACK|R[0-9]+_GOAL)",
                   &AuctionBridge::onMessage, ports_.back().get());
   }
-  std::uint64_t forwarded() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return forwarded_;
-  }
-  std::uint64_t dropped() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return dropped_;
-  }
-
- private:
-  static void onMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
-    auto* port = static_cast<Port*>(user);
-    core::AuctionMessage m;
-    const auto r = hal::decodeAuctionMessage(static_cast<const std::uint8_t*>(rbuf->data),
-                                             rbuf->data_size, -1, -1, &m);
-    if (r != hal::AuctionDecodeResult::kOk || auctionSender(m) != port->robot_id) return;
-    port->bridge->forward(*port, channel, rbuf);
-  }
-  void forward(const Port& from, const char* channel, const lcm_recv_buf_t* rbuf) {
-    for (const auto& to : ports_) {
-      if (to.get() == &from) continue;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
+  // Test thread: republishes what was queued since the last call.
+  void pump() {
+    std::vector<Pending> batch;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      batch.swap(pending_);
+    }
+    for (const Pending& p : batch) {
+      for (const auto& to : ports_) {
+        if (to->robot_id == p.from) continue;
         if (std::uniform_real_distribution<double>(0.0, 1.0)(rng_) < drop_share_) {
           ++dropped_;
           continue;
         }
         ++forwarded_;
+        to->lcm->publish(p.channel, p.bytes.data(), static_cast<unsigned>(p.bytes.size()));
       }
-      to->lcm->publish(channel, rbuf->data, rbuf->data_size);
     }
+  }
+  std::uint64_t forwarded() const { return forwarded_; }
+  std::uint64_t dropped() const { return dropped_; }
+
+ private:
+  struct Pending {
+    int from;
+    std::string channel;
+    std::vector<std::uint8_t> bytes;
+  };
+  static void onMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+    auto* port = static_cast<Port*>(user);
+    core::AuctionMessage m;
+    const auto* data = static_cast<const std::uint8_t*>(rbuf->data);
+    const auto r = hal::decodeAuctionMessage(data, rbuf->data_size, -1, -1, &m);
+    if (r != hal::AuctionDecodeResult::kOk || auctionSender(m) != port->robot_id) return;
+    std::lock_guard<std::mutex> lock(port->bridge->mutex_);
+    port->bridge->pending_.push_back(
+        {port->robot_id, channel, std::vector<std::uint8_t>(data, data + rbuf->data_size)});
   }
 
   double drop_share_;
+  std::mt19937 rng_;                           // test thread
+  std::uint64_t forwarded_ = 0, dropped_ = 0;  // test thread
+  std::vector<std::unique_ptr<Port>> ports_;   // fixed before the transports start
   std::mutex mutex_;
-  std::mt19937 rng_;
-  std::uint64_t forwarded_ = 0, dropped_ = 0;
-  std::vector<std::unique_ptr<Port>> ports_;
+  std::vector<Pending> pending_;
 };
 
 // Three robots with motion.policy coverage in the hall, each loop with its own LCM (memq) and
@@ -663,7 +672,11 @@ void runCoverageTeam(double drop_share, std::uint32_t seed) {
     m.coverage.goals.min_goal_separation_m = 4.0;
     rig->lcm_ = std::make_unique<::lcm::LCM>("memq://");
     bridge.add(ids[k], rig->lcm_.get());
-    const std::vector<std::string> channels = auctionChannels(m, ids[k]);
+    rigs.push_back(std::move(rig));
+  }
+  for (int k = 0; k < 3; ++k) {  // every instance joined: the LCM threads may start
+    LoopRig* rig = rigs[static_cast<std::size_t>(k)].get();
+    const std::vector<std::string> channels = auctionChannels(rig->options_.motion, ids[k]);
     ASSERT_EQ(channels.size(), 6u);  // four auction channels, the two teammates' goals
     auto transport = LcmTransport::create(rig->lcm_.get(), channels);
     ASSERT_TRUE(transport.isOk()) << transport.status().toString();
@@ -671,7 +684,6 @@ void runCoverageTeam(double drop_share, std::uint32_t seed) {
     rig->build();
     ASSERT_NE(rig->loop_, nullptr);
     ASSERT_NE(rig->loop_->coverage(), nullptr);
-    rigs.push_back(std::move(rig));
   }
   // 120 s of robot time. Per cycle: who holds which goal ((owner, id) and place).
   const int cycles = 1200;
@@ -679,7 +691,9 @@ void runCoverageTeam(double drop_share, std::uint32_t seed) {
   int duplicate_streak = 0, longest_duplicate = 0;
   for (int c = 0; c < cycles; ++c) {
     for (auto& r : rigs) r->cycles(1);
-    usleep(500);  // let the LCM threads deliver
+    usleep(300);  // let the LCM threads copy what the loops published
+    bridge.pump();
+    usleep(300);  // ... and deliver the copies
     const core::HeldGoal* held[3];
     int holding = 0;
     for (int k = 0; k < 3; ++k) {
