@@ -31,6 +31,16 @@ bool due(core::TimestampUs now_us, double period_s, core::TimestampUs* due_us) {
 
 }  // namespace
 
+std::vector<std::string> auctionChannels(const MotionConfig& motion, int robot_id) {
+  std::vector<std::string> channels;
+  if (motion.policy != MotionPolicy::kCoverage || !motion.enabled) return channels;
+  channels = {hal::kChannelAuction, hal::kChannelBid, hal::kChannelAward, hal::kChannelAwardAck};
+  for (int k : motion.coverage.auction.team_ids) {
+    if (k != robot_id) channels.push_back(hal::robotChannel(k, hal::kRobotGoal));
+  }
+  return channels;
+}
+
 struct RtLoop::Slots {
   int scans, scans_rejected, scans_without_odometry, lost_scans, stored_scans;
   int jobs_started, merges_accepted, merges_refused, peer_tiles_merged;
@@ -42,6 +52,9 @@ struct RtLoop::Slots {
   int snapshots_written, snapshots_failed, snapshots_busy;
   int loop_busy_us, cpu_permille, rss_kb, store_capacity, match_quality, busy_max_us;
   int job_verdict, job_scans, job_acceptance, job_age_ms, job_run_ms;
+  // policy coverage only (-1 otherwise: not in the status message).
+  int cov_started = -1, cov_reached = -1, cov_abandoned = -1, cov_held = -1, auc_in = -1,
+      auc_won = -1;
   // Exchange counter k (in forEachCounter order) goes to slot exchange[k], -1 when it did
   // not fit the message.
   int exchange[kMaxExchangeCounters];
@@ -54,9 +67,19 @@ core::Result<std::unique_ptr<RtLoop>> RtLoop::create(const RtLoopOptions& option
       parts.mapper == nullptr) {
     return core::invalidArgument("rt loop: laser, base, clock and mapper are required");
   }
-  if (auto s = options.loop.validate(); !s.isOk()) return s;
-  if (auto s = options.motion.validate(); !s.isOk()) return s;
-  std::unique_ptr<RtLoop> loop(new RtLoop(options, parts));
+  RtLoopOptions checked = options;
+  checked.motion.coverage.auction.self_id = options.robot_id;
+  if (auto s = checked.loop.validate(); !s.isOk()) return s;
+  if (auto s = checked.motion.validate(); !s.isOk()) return s;
+  std::unique_ptr<RtLoop> loop(new RtLoop(checked, parts));
+  if (checked.motion.policy == MotionPolicy::kCoverage && checked.motion.enabled) {
+    auto motion =
+        core::CoverageMotion::create(checked.motion.coverage, parts.mapper->map().geometry());
+    if (!motion.isOk()) {
+      return core::invalidArgument("motion.coverage: " + motion.status().message());
+    }
+    loop->coverage_ = std::move(*motion);
+  }
   if (auto s = loop->registerCounters(); !s.isOk()) return s;
   return loop;
 }
@@ -129,6 +152,24 @@ core::Status RtLoop::registerCounters() {
     auto slot = status_.add(e.name);
     if (!slot.isOk()) return slot.status();
     *e.slot = *slot;
+  }
+  if (coverage_ != nullptr) {
+    // robot_status_t holds 64 counters and the loop's 41 plus the exchange's 23 fill it: these
+    // six push the exchange's last six (dispatch_bytes ... tiles_received) out of the status
+    // (logged at start-up). The rest of the figures: RtLoop::coverage()->stats(), counters().
+    const Entry coverage_entries[] = {
+        {&s.cov_started, "coverage.goals_started"},
+        {&s.cov_reached, "coverage.goals_done"},
+        {&s.cov_abandoned, "coverage.goals_abandoned"},
+        {&s.cov_held, "coverage.goals_held"},
+        {&s.auc_in, "auction.messages_in"},
+        {&s.auc_won, "auction.goals_won"},
+    };
+    for (const Entry& e : coverage_entries) {
+      auto slot = status_.add(e.name);
+      if (!slot.isOk()) return slot.status();
+      *e.slot = *slot;
+    }
   }
   if (parts_.exchange != nullptr) {
     struct Context {
@@ -265,13 +306,84 @@ void RtLoop::onLaserMissing(const core::Status& status, core::TimestampUs /*now_
   if (laser_fault_) parts_.base->stop();  // keep the base's watchdog fed with zeros
 }
 
+void RtLoop::coverageCommand(double* v, double* w) {
+  const core::TimestampUs now_us = parts_.clock->now();
+  if (first_scan_us_ < 0) first_scan_us_ = now_us;
+  if (!coverage_started_ &&
+      core::usToSeconds(now_us - first_scan_us_) >= options_.motion.coverage_start_s) {
+    coverage_->start(now_us);
+    coverage_started_ = true;
+    if (parts_.log) parts_.log->post("coverage started (auction, wavefront, path follower)");
+  }
+  const core::DeltaMapper& m = *parts_.mapper;
+  const bool trusted = m.estimate().state == core::TrackingState::kTracking;
+  const core::Pose2& T_robot_laser = m.options().tracker.T_robot_laser;
+  coverage_driving_ = false;
+  if (!coverage_started_) {
+    coverage_->filter(m.map(), *v, *w, m.estimate().T_map_robot, scan_, T_robot_laser, now_us, v,
+                      w);
+    return;
+  }
+  const core::MotionMode mode =
+      coverage_->onScan(m.map(), m.timeMap(), m.estimate().T_map_robot, trusted, scan_,
+                        T_robot_laser, now_us, *v, *w, v, w);
+  coverage_driving_ = mode == core::MotionMode::kCoverage;
+  if (coverage_driving_) ++counters_.coverage_scans;
+}
+
+bool RtLoop::onAuctionMessage(const InboundMessage& m, core::TimestampUs now_us) {
+  const hal::AuctionDecodeResult r =
+      hal::decodeAuctionMessage(m.data, m.size, -1, options_.robot_id, &auction_in_);
+  switch (r) {
+    case hal::AuctionDecodeResult::kNotAuction:
+      return false;
+    case hal::AuctionDecodeResult::kMalformed:
+      ++counters_.auction_malformed;
+      return true;
+    case hal::AuctionDecodeResult::kIgnored:
+      return true;  // our own echo, an operator's goal
+    case hal::AuctionDecodeResult::kOk:
+      break;
+  }
+  ++counters_.auction_in;
+  hal::deliverAuctionMessage(auction_in_, now_us, &coverage_->auction());
+  return true;
+}
+
+void RtLoop::flushAuction(core::TimestampUs now_us) {
+  core::AuctionAgent& a = coverage_->auction();
+  char channel[kChannelNameBytes];
+  for (int i = 0; i < a.outboxSize(); ++i) {
+    const core::AuctionMessage& m = a.outboxMessage(i);
+    const int n = hal::encodeAuctionMessage(m, options_.robot_id, now_us, &auction_seq_,
+                                            auction_buffer_, sizeof(auction_buffer_));
+    if (n <= 0) {
+      ++counters_.publish_refused;
+      continue;
+    }
+    publishBytes(hal::auctionChannel(m, channel, sizeof(channel)), auction_buffer_, n);
+    ++counters_.auction_out;
+  }
+  a.clearOutbox();
+}
+
 void RtLoop::commandBase() {
   if (!options_.motion.enabled || stopped_for_good_) return;
+  // Coverage keeps its auction and leases going while the base is held (lost goals are given
+  // back after lost_release_s); its command is dropped then.
+  auto holdCoverage = [this] {
+    if (coverage_ == nullptr) return;
+    double v = 0.0, w = 0.0;
+    coverageCommand(&v, &w);
+    coverage_driving_ = false;
+  };
   if (laser_fault_ || base_fault_) {
+    holdCoverage();
     ensureStopped("fault");
     return;
   }
   if (parts_.mapper->estimate().state != core::TrackingState::kTracking) {
+    holdCoverage();
     if (driving_) ++counters_.stops_lost;
     ensureStopped("tracking lost");
     return;
@@ -282,6 +394,7 @@ void RtLoop::commandBase() {
   // delivery delay is the reference.
   const std::int64_t age_us = parts_.clock->now() - scan_.stamp_us - min_delivery_us_;
   if (age_us > msToUs(options_.loop.max_scan_age_ms)) {
+    holdCoverage();
     ++counters_.stale_scans;
     ensureStopped("scan older than max_scan_age_ms (loop late)");
     return;
@@ -292,10 +405,15 @@ void RtLoop::commandBase() {
   // escape (wedged against something the laser cannot see) keeps the base escaping instead of
   // wandering back into it. Counted once per stall.
   if (stalled) policy_.onStall();
-  if (stalled && !was_stalled_) ++counters_.stalls;
+  if (stalled && !was_stalled_) {
+    ++counters_.stalls;
+    // The follower's plan did not foresee it: blocked (replan or give the goal up).
+    if (coverage_ != nullptr && coverage_driving_) coverage_->onStall(parts_.clock->now());
+  }
   was_stalled_ = stalled;
   double v = 0.0, w = 0.0;
   policy_.command(&v, &w);
+  if (coverage_ != nullptr) coverageCommand(&v, &w);  // the wander is the fall-back
   if (parts_.base->command(v, w).isOk()) {
     ++counters_.commands;
     driving_ = true;
@@ -392,11 +510,17 @@ void RtLoop::serviceExchange(core::TimestampUs now_us) {
   if (parts_.transport != nullptr) {
     for (int i = 0; i < options_.max_inbound_per_cycle && parts_.transport->pop(&inbound_); ++i) {
       ++counters_.inbound_messages;
+      if (coverage_ != nullptr && onAuctionMessage(inbound_, now_us)) continue;
       if (parts_.exchange != nullptr) {
         parts_.exchange->onMessage(inbound_.channel, inbound_.data, inbound_.size, now_us,
                                    parts_.mapper);
       }
     }
+  }
+  if (coverage_ != nullptr) {
+    // Timeouts also while no scan comes (a laser fault must not stall the team's auction).
+    if (coverage_started_) coverage_->auction().tick(now_us);
+    flushAuction(now_us);
   }
   if (parts_.exchange == nullptr) return;
   parts_.exchange->poll(parts_.mapper, now_us);
@@ -482,6 +606,33 @@ void RtLoop::publishStatus(core::TimestampUs now_us) {
   set(s.job_acceptance, static_cast<std::int64_t>(std::lround(1000.0 * last_job_.acceptance)));
   set(s.job_age_ms, last_job_.verdict == 0 ? 0 : (now_us - last_job_.finished_us) / 1000);
   set(s.job_run_ms, last_job_.run_us / 1000);
+  if (coverage_ != nullptr) {
+    const core::CoverageMotionStats& cs = coverage_->stats();
+    const core::AuctionCounters& ac = coverage_->auction().counters();
+    if (parts_.log != nullptr && due(now_us, 30.0, &coverage_log_due_us_)) {
+      parts_.log->post(
+          "coverage: %s, holding %d, driving %llu scans; auction: epochs run %llu, goals "
+          "announced %llu, bids sent %llu, won %llu, ignored %llu, in %llu, out %llu; paths %llu, "
+          "abandoned %llu",
+          coverage_started_ ? "on" : "not started", coverage_->auction().queueLength(),
+          static_cast<unsigned long long>(counters_.coverage_scans),
+          static_cast<unsigned long long>(ac.epochs_run),
+          static_cast<unsigned long long>(ac.goals_announced),
+          static_cast<unsigned long long>(ac.bids_sent),
+          static_cast<unsigned long long>(ac.goals_won),
+          static_cast<unsigned long long>(ac.messages_ignored),
+          static_cast<unsigned long long>(counters_.auction_in),
+          static_cast<unsigned long long>(counters_.auction_out),
+          static_cast<unsigned long long>(cs.paths_planned),
+          static_cast<unsigned long long>(cs.goals_abandoned));
+    }
+    set(s.cov_started, u(cs.goals_started));
+    set(s.cov_reached, u(cs.goals_reached + cs.goals_covered));
+    set(s.cov_abandoned, u(cs.goals_abandoned));
+    set(s.cov_held, coverage_->auction().queueLength());
+    set(s.auc_in, u(counters_.auction_in));
+    set(s.auc_won, u(ac.goals_won));
+  }
   if (parts_.exchange != nullptr) {
     struct Context {
       RtLoop* loop;
