@@ -47,7 +47,12 @@ class StatusWatch {
   }
   // Unsubscribing waits for a callback in progress on the daemon's LCM thread, so none runs
   // on a destroyed watch.
-  ~StatusWatch() { lcm_unsubscribe(lcm_, subscription_); }
+  ~StatusWatch() { detach(); }
+  // Before the daemon (and its LCM) goes, when the watch outlives it.
+  void detach() {
+    if (subscription_ != nullptr) lcm_unsubscribe(lcm_, subscription_);
+    subscription_ = nullptr;
+  }
   StatusWatch(const StatusWatch&) = delete;
   StatusWatch& operator=(const StatusWatch&) = delete;
   static void onMessage(const lcm_recv_buf_t* rbuf, const char*, void* user) {
@@ -337,6 +342,7 @@ TEST(DaemonHilTest, PulledLaserCableStopsTheBaseReportsFaultAndResumes) {
   stop.store(true);
   loop.join();
   EXPECT_TRUE(eventually([&] { return wheels() == 0.0; }, 30));  // stopped at shutdown
+  status.detach();
   d = core::Status(core::StatusCode::kUnavailable, "done");
   base.stop();
 }
