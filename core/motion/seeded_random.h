@@ -5,8 +5,8 @@
 namespace deltamap::core {
 
 // Seeded pseudo-random source for motion policies (splitmix64-seeded xoshiro256**), written out
-// here so a seed gives the same numbers with every standard library. The same generator as the
-// simulator's SimRandom, so a policy moved into core draws the same numbers it drew there.
+// here so a seed gives the same numbers with every standard library. The simulator's SimRandom
+// is this generator, so a policy moved into core draws the same numbers it drew there.
 class SeededRandom {
  public:
   explicit SeededRandom(std::uint64_t seed) {

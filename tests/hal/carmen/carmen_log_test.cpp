@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <cmath>
@@ -86,7 +87,8 @@ TEST(CarmenLogTest, RefusesMalformedLines) {
 }
 
 TEST(CarmenLogTest, ReaderHandlesGzipBackwardsTimeAndErrorsWithLineNumbers) {
-  const std::string path = testing::TempDir() + "carmen_test.log.gz";
+  const std::string path =
+      testing::TempDir() + "/carmen_test." + std::to_string(::getpid()) + ".log.gz";
   {
     gzFile f = gzopen(path.c_str(), "wb");
     ASSERT_NE(f, nullptr);

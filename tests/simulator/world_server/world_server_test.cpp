@@ -482,7 +482,7 @@ TEST(WorldServerTest, StepsAllocateNothingAfterStartUp) {
   const Scenario scenario = demoScenario(3);
   ::lcm::LCM lcm("memq://");
   WorldServerOptions options;
-  options.out_dir = ::testing::TempDir() + "/world_server_alloc";
+  options.out_dir = ::testing::TempDir() + "/world_server_alloc." + std::to_string(::getpid());
   auto server = WorldServer::create(scenario, 1, options, &lcm);
   ASSERT_TRUE(server.isOk()) << server.status().toString();
   WorldServer& world = **server;
@@ -506,7 +506,7 @@ TEST(WorldServerTest, StepsAllocateNothingAfterStartUp) {
 TEST(WorldServerTest, RunPacesUntilTheDurationAndWritesTheOutputs) {
   const Scenario scenario = demoScenario(2);
   ::lcm::LCM lcm("memq://");
-  const std::string out = ::testing::TempDir() + "/world_server_run";
+  const std::string out = ::testing::TempDir() + "/world_server_run." + std::to_string(::getpid());
   std::filesystem::remove_all(out);
   WorldServerOptions options;
   options.speed = 200.0;
@@ -551,7 +551,7 @@ TEST(WorldServerTest, RunPacesUntilTheDurationAndWritesTheOutputs) {
 // robot, and a velocity command moves it.
 TEST(WorldServerTest, SerialModeServesTheRealDriversOnPtys) {
   const Scenario scenario = demoScenario(1);
-  const std::string dir = ::testing::TempDir() + "/world_server_ptys";
+  const std::string dir = ::testing::TempDir() + "/world_server_ptys." + std::to_string(::getpid());
   std::filesystem::remove_all(dir);
   WorldServerOptions options;
   options.serial = true;
@@ -630,7 +630,8 @@ TEST(WorldServerProcessTest, ServesRobotsOverMulticastInItsOwnNamespace) {
     return;
   }
   // Inside the namespace.
-  const std::string out = ::testing::TempDir() + "/world_server_process";
+  const std::string out =
+      ::testing::TempDir() + "/world_server_process." + std::to_string(::getpid());
   std::filesystem::remove_all(out);
   const std::string binary = std::string(DELTAMAP_BINARY_DIR) + "/bin/deltamap-world";
   const std::string scenario = std::string(DELTAMAP_SOURCE_DIR) + "/config/demo.yaml";
